@@ -1,0 +1,398 @@
+"""Whitelist parser for the expressions of a model file.
+
+A model file never executes code: its expressions are read by this small tokenizer and
+Pratt parser, which builds sympy expressions directly. Nothing here calls ``eval``,
+``exec``, ``sympify`` or ``parse_expr`` on the text.
+
+Grammar (lowest to highest precedence)::
+
+    equation   := expr [ "=" expr ]                  "lhs = rhs" means lhs - rhs
+    expr       := expr ("+" | "-") expr              left associative
+                | expr ("*" | "/") expr              left associative
+                | ("+" | "-") expr                   unary
+                | atom ("^" | "**") expr             right associative, tighter than unary:
+                                                     -x^2 = -(x^2), x^-2 = x^(-2)
+    atom       := NUMBER | NAME | NAME "(" expr ["," expr] ")" | "(" expr ")"
+
+- Numbers (``2``, ``15.91``, ``1e-3``, ``.5``) become exact sympy Rationals read from their
+  decimal text: ``15.91`` is ``1591/100``, never the nearest binary float.
+- Names must be declared symbols, or the constants ``pi`` and ``E``.
+- Functions come from a whitelist (:data:`SUPPORTED`; :data:`PARAMETER_FUNCTIONS` adds
+  ``asin``, ``acos``, ``atan`` for design parameters).
+- An exponent must be a numeric constant: an integer ``n`` with ``|n| <= 64`` or a
+  half-integer ``n/2`` (a square root) with ``|n/2| <= 64.5``.
+- Limits: at most :data:`MAX_LENGTH` characters, :data:`MAX_DEPTH` nested parentheses,
+  function calls or unary operators, numbers of at most :data:`MAX_NUMBER_BITS` bits.
+
+Every error is a :class:`~intervalws.errors.ModelError` naming the file, the field and the
+offending token with its column (1-based).
+"""
+
+from __future__ import annotations
+
+import re
+from fractions import Fraction
+
+import sympy
+
+from .errors import ModelError
+
+__all__ = [
+    "parse_expression",
+    "parse_equation",
+    "SUPPORTED",
+    "PARAMETER_FUNCTIONS",
+    "CONSTANTS",
+    "RESERVED_NAMES",
+    "MAX_LENGTH",
+    "MAX_DEPTH",
+    "MAX_EXPONENT",
+    "MAX_NUMBER_BITS",
+]
+
+MAX_LENGTH = 10_000
+MAX_DEPTH = 100
+MAX_EXPONENT = 64
+MAX_NUMBER_BITS = 4096
+_MAX_DECIMAL_EXPONENT = 400  # in "1e400"
+
+#: Functions allowed in equations, constraints and bounds: name -> (sympy callable, arity).
+SUPPORTED = {
+    "sin": (sympy.sin, 1),
+    "cos": (sympy.cos, 1),
+    "tan": (sympy.tan, 1),
+    "sqrt": (sympy.sqrt, 1),
+    "exp": (sympy.exp, 1),
+    "log": (sympy.log, 1),
+    "abs": (sympy.Abs, 1),
+    "atan2": (sympy.atan2, 2),
+}
+
+#: Functions allowed in design parameters (evaluated once to an exact number).
+PARAMETER_FUNCTIONS = {
+    **SUPPORTED,
+    "asin": (sympy.asin, 1),
+    "acos": (sympy.acos, 1),
+    "atan": (sympy.atan, 1),
+}
+
+#: Named constants.
+CONSTANTS = {"pi": sympy.pi, "E": sympy.E}
+
+#: Names that cannot be used for a model's symbols.
+RESERVED_NAMES = frozenset(PARAMETER_FUNCTIONS) | frozenset(CONSTANTS)
+
+_TOKEN_RE = re.compile(
+    r"""
+    (?P<space>\s+)
+  | (?P<number>(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)
+  | (?P<name>[A-Za-z_][A-Za-z_0-9]*)
+  | (?P<op>\*\*|==|[-+*/^(),=])
+    """,
+    re.VERBOSE,
+)
+
+
+class _Token:
+    __slots__ = ("kind", "text", "col")
+
+    def __init__(self, kind, text, col):
+        self.kind = kind  # "number", "name", "op", "end"
+        self.text = text
+        self.col = col  # 1-based column
+
+    def describe(self):
+        if self.kind == "end":
+            return "end of expression"
+        return f"{self.kind} '{self.text}' at column {self.col}"
+
+
+def _quote(char):
+    return f'"{char}"' if char == "'" else f"'{char}'"
+
+
+def _tokenize(text, err):
+    tokens = []
+    pos = 0
+    n = len(text)
+    while pos < n:
+        m = _TOKEN_RE.match(text, pos)
+        if m is None:
+            raise err(f"unexpected character {_quote(text[pos])} at column {pos + 1}")
+        kind = m.lastgroup
+        if kind != "space":
+            tok = m.group()
+            if kind == "op" and tok == "==":
+                raise err(f"unexpected '==' at column {pos + 1} (write 'lhs = rhs')")
+            if kind == "name" and pos > 0 and tokens and tokens[-1].kind == "number" \
+                    and tokens[-1].col + len(tokens[-1].text) == pos + 1:
+                raise err(f"unexpected name '{tok}' right after a number at column "
+                          f"{pos + 1} (write '2*x', not '2x')")
+            tokens.append(_Token(kind, tok, pos + 1))
+        pos = m.end()
+    tokens.append(_Token("end", "", n + 1))
+    return tokens
+
+
+def _number(text, col, err):
+    mantissa, _, exponent = text.lower().partition("e")
+    if exponent and abs(int(exponent)) > _MAX_DECIMAL_EXPONENT:
+        raise err(f"number '{text}' at column {col} is too large")
+    if len(mantissa) > 400:
+        raise err(f"number '{text[:20]}...' at column {col} has too many digits")
+    value = Fraction(text)
+    return sympy.Rational(value.numerator, value.denominator)
+
+
+def _too_big(value):
+    """True when an exact rational has more than MAX_NUMBER_BITS bits."""
+    if isinstance(value, sympy.Rational):
+        return max(abs(value.p).bit_length(), abs(value.q).bit_length()) > MAX_NUMBER_BITS
+    return False
+
+
+class _Parser:
+    # binding powers
+    _INFIX = {"+": 10, "-": 10, "*": 20, "/": 20, "^": 40, "**": 40}
+    _UNARY = 30
+
+    def __init__(self, text, symbols, functions, file, field):
+        self.file = file
+        self.field = field
+        self.symbols = symbols
+        self.functions = functions
+        self.tokens = _tokenize(text, self.error)
+        self.i = 0
+        self.depth = 0
+
+    def error(self, problem):
+        return ModelError(self.file, self.field, problem)
+
+    # -- token helpers ---------------------------------------------------------------
+    def peek(self):
+        return self.tokens[self.i]
+
+    def advance(self):
+        tok = self.tokens[self.i]
+        self.i += 1
+        return tok
+
+    def expect(self, text):
+        tok = self.advance()
+        if tok.text != text or tok.kind != "op":
+            raise self.error(f"expected '{text}', found {tok.describe()}")
+        return tok
+
+    def enter(self, tok):
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise self.error(f"expression nested deeper than {MAX_DEPTH} levels "
+                             f"at column {tok.col}")
+
+    def leave(self):
+        self.depth -= 1
+
+    # -- grammar ---------------------------------------------------------------------
+    def parse_top(self, allow_equation):
+        lhs = self.expr(0)
+        tok = self.peek()
+        if tok.kind == "op" and tok.text == "=":
+            if not allow_equation:
+                raise self.error(f"unexpected '=' at column {tok.col} (an expression, "
+                                 "not an equation, is expected here)")
+            self.advance()
+            rhs = self.expr(0)
+            tok = self.peek()
+            if tok.kind == "op" and tok.text == "=":
+                raise self.error(f"second '=' at column {tok.col}")
+            result = lhs - rhs
+        else:
+            result = lhs
+        if tok.kind != "end":
+            raise self.error(f"unexpected {tok.describe()}")
+        return result
+
+    def expr(self, min_bp):
+        left = self.prefix()
+        while True:
+            tok = self.peek()
+            if tok.kind != "op" or tok.text not in self._INFIX:
+                return left
+            bp = self._INFIX[tok.text]
+            if bp <= min_bp:
+                return left
+            self.advance()
+            if tok.text in ("^", "**"):
+                # right associative; the exponent may carry a unary sign (x^-2)
+                self.enter(tok)
+                right = self.expr(bp - 1)
+                self.leave()
+                left = self.power(left, right, tok)
+            else:
+                right = self.expr(bp)
+                left = self.binary(tok, left, right)
+
+    def binary(self, tok, left, right):
+        if tok.text == "+":
+            return left + right
+        if tok.text == "-":
+            return left - right
+        if tok.text == "*":
+            result = left * right
+        else:
+            if right == 0:
+                raise self.error(f"division by zero at column {tok.col}")
+            result = left / right
+        if _too_big(result):
+            raise self.error(f"number too large (more than {MAX_NUMBER_BITS} bits) "
+                             f"at column {tok.col}")
+        return result
+
+    def power(self, base, exponent, tok):
+        if exponent.free_symbols or not exponent.is_Rational:
+            raise self.error(
+                f"exponent at column {tok.col} must be a numeric integer or half-integer "
+                f"constant, got '{exponent}'")
+        e = sympy.Rational(exponent)
+        if e.q == 1:
+            if abs(e.p) > MAX_EXPONENT:
+                raise self.error(f"exponent {e} at column {tok.col} is too large "
+                                 f"(|n| <= {MAX_EXPONENT})")
+        elif e.q == 2:
+            if abs(e.p) > 2 * MAX_EXPONENT + 1:
+                raise self.error(f"exponent {e} at column {tok.col} is too large "
+                                 f"(|n/2| <= {MAX_EXPONENT}.5)")
+        else:
+            raise self.error(f"exponent {e} at column {tok.col} must be an integer or a "
+                             "half-integer")
+        if base == 0 and e < 0:
+            raise self.error(f"division by zero (0 to a negative power) at column {tok.col}")
+        if base.is_Rational:
+            bits = max(abs(base.p).bit_length(), abs(base.q).bit_length())
+            if bits * abs(e) > MAX_NUMBER_BITS:
+                raise self.error(f"number too large (more than {MAX_NUMBER_BITS} bits) "
+                                 f"at column {tok.col}")
+        if e.q == 2:
+            # a half-integer power is a square root
+            root = sympy.sqrt(base)
+            n = e.p
+            return root ** n
+        return base ** e
+
+    def prefix(self):
+        tok = self.advance()
+        if tok.kind == "number":
+            return _number(tok.text, tok.col, self.error)
+        if tok.kind == "name":
+            nxt = self.peek()
+            if nxt.kind == "op" and nxt.text == "(":
+                return self.call(tok)
+            if tok.text in self.symbols:
+                return self.symbols[tok.text]
+            if tok.text in CONSTANTS:
+                return CONSTANTS[tok.text]
+            if tok.text in self.functions:
+                raise self.error(f"function '{tok.text}' at column {tok.col} needs "
+                                 "parentheses")
+            raise self.error(f"unknown symbol '{tok.text}' at column {tok.col}")
+        if tok.kind == "op" and tok.text in ("+", "-"):
+            self.enter(tok)
+            operand = self.expr(self._UNARY)
+            self.leave()
+            return operand if tok.text == "+" else -operand
+        if tok.kind == "op" and tok.text == "(":
+            self.enter(tok)
+            inner = self.expr(0)
+            self.leave()
+            self.expect(")")
+            return inner
+        if tok.kind == "end":
+            raise self.error("unexpected end of expression" if self.i > 1
+                             else "empty expression")
+        raise self.error(f"unexpected {tok.describe()}")
+
+    def call(self, name_tok):
+        name = name_tok.text
+        if name not in self.functions:
+            if name in self.symbols:
+                raise self.error(f"'{name}' at column {name_tok.col} is a symbol, not a "
+                                 "function (write '*' for a product)")
+            raise self.error(f"unsupported function '{name}' at column {name_tok.col}; "
+                             f"supported: {', '.join(sorted(self.functions))}")
+        func, arity = self.functions[name]
+        open_tok = self.expect("(")
+        self.enter(open_tok)
+        args = [self.expr(0)]
+        while self.peek().kind == "op" and self.peek().text == ",":
+            self.advance()
+            args.append(self.expr(0))
+        self.leave()
+        self.expect(")")
+        if len(args) != arity:
+            raise self.error(f"function '{name}' at column {name_tok.col} takes {arity} "
+                             f"argument{'s' if arity > 1 else ''}, got {len(args)}")
+        return func(*args)
+
+
+def _parse(text, symbols, functions, file, field, allow_equation):
+    if not isinstance(text, str):
+        raise ModelError(file, field, f"expected a string expression, got {type(text).__name__}")
+    if len(text) > MAX_LENGTH:
+        raise ModelError(file, field, f"expression longer than {MAX_LENGTH} characters")
+    parser = _Parser(text, symbols, functions, file, field)
+    result = parser.parse_top(allow_equation)
+    if result.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+        raise ModelError(file, field, "expression is undefined or infinite (division by zero?)")
+    return result
+
+
+def parse_expression(text, symbols=None, *, functions=None, file="<string>", field="?"):
+    """Parse one expression of a model file into an exact sympy expression.
+
+    Parameters
+    ----------
+    text : str
+        The expression, e.g. ``"(x - rho1)^2 + y^2 + z^2 - L^2"``.
+    symbols : dict[str, sympy.Symbol], optional
+        The names that may appear (besides ``pi`` and ``E``).
+    functions : dict, optional
+        Allowed functions, name -> (sympy callable, arity); default :data:`SUPPORTED`.
+    file, field : str
+        Named in every error message.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Raises
+    ------
+    ModelError
+        Unknown symbol or function, syntax error, forbidden exponent, too long or too deep.
+
+    Examples
+    --------
+    >>> import sympy
+    >>> x = sympy.Symbol("x")
+    >>> parse_expression("-x^2 + 15.91", {"x": x})
+    1591/100 - x**2
+    >>> parse_expression("x.__class__", {"x": x}, file="m.toml", field="equations[0]")
+    Traceback (most recent call last):
+    ...
+    intervalws.errors.ModelError: m.toml: field 'equations[0]': unexpected character '.' at column 2
+    """
+    return _parse(text, symbols or {}, SUPPORTED if functions is None else functions,
+                  file, field, allow_equation=False)
+
+
+def parse_equation(text, symbols=None, *, functions=None, file="<string>", field="?"):
+    """Parse ``"lhs = rhs"`` into ``lhs - rhs`` (a plain expression means ``expr = 0``).
+
+    Examples
+    --------
+    >>> import sympy
+    >>> x, y = sympy.symbols("x y")
+    >>> parse_equation("x^2 + y^2 = 4", {"x": x, "y": y})
+    x**2 + y**2 - 4
+    """
+    return _parse(text, symbols or {}, SUPPORTED if functions is None else functions,
+                  file, field, allow_equation=True)
