@@ -1,0 +1,486 @@
+"""sympy expressions -> numba interval kernels (and plain float evaluators), cached on disk.
+
+The printer (:class:`IntervalPrinter`) has one ``_print_<Node>`` method per sympy node type; it
+emits one SSA line per operation, calling the scalar kernels of :mod:`intervalws.interval`, and
+returns the name of the variable pair ``(NAME_lo, NAME_hi)`` holding the result. Unsupported
+nodes raise :class:`CodegenError` instead of printing something wrong. Constants (``1/3``,
+``sqrt(3)``, ``pi``) are enclosed: their value is computed with mpmath at 60 digits and the two
+neighbouring doubles are taken as bounds (exactly representable numbers stay exact).
+
+The function assembly (signature, loop over boxes, mean-value form, flags) is separate from
+expression printing (:func:`interval_source`, :func:`float_source`).
+
+A generated kernel evaluates a list of expressions over a batch of boxes laid out in columns:
+``lo, hi`` of shape ``(nvars, N)``; outputs ``out_lo, out_hi`` of shape ``(nexpr, N)`` and a
+domain flag per box (0: every sqrt/log argument inside its domain on the whole box; 1: part of
+the box outside; 2: some argument entirely outside). With ``mean_value=True`` each result is
+the intersection of the natural interval extension and the mean-value form
+``f(m) + sum_j df/dx_j(X) (X_j - m_j)`` (``m`` the midpoint), whose gradient is generated from
+the exact sympy derivative.
+
+Sources are written to ``$INTERVALWS_CACHE`` (default ``~/.cache/intervalws/kernels``) as
+``iwk_<hash>.py`` and imported, so that numba's ``cache=True`` reuses the compiled machine code
+in the next process (numba cannot cache functions built with ``exec``).
+"""
+
+import hashlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import sympy
+from sympy.printing.printer import Printer
+from sympy.printing.pycode import PythonCodePrinter
+
+from . import _numba
+
+__all__ = ["CodegenError", "IntervalPrinter", "enclose_constant", "interval_source",
+           "float_source", "IntervalFunction", "FloatFunction", "compile_interval",
+           "compile_float", "cache_dir"]
+
+
+class CodegenError(ValueError):
+    """An expression uses something the interval code generator cannot print soundly."""
+
+
+MAX_INT_POWER = 64
+
+
+def cache_dir():
+    path = Path(os.environ.get("INTERVALWS_CACHE",
+                               Path.home() / ".cache" / "intervalws" / "kernels"))
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _float_down(v):
+    f = float(v)
+    if mpmath.mpf(f) > v:
+        f = float(np.nextafter(f, -np.inf))
+    return f
+
+
+def _float_up(v):
+    f = float(v)
+    if mpmath.mpf(f) < v:
+        f = float(np.nextafter(f, np.inf))
+    return f
+
+
+def enclose_constant(expr):
+    """Return ``(lo, hi)`` floats with ``lo <= expr <= hi`` for a real constant sympy expression."""
+    expr = sympy.sympify(expr)
+    if expr.is_Rational:
+        p, q = int(expr.p), int(expr.q)
+        with mpmath.workprec(4000):
+            v = mpmath.mpf(p) / q
+            return _float_down(v), _float_up(v)
+    with mpmath.workdps(80):
+        val = sympy.N(expr, 70)
+        if not val.is_real or val.has(sympy.I):
+            raise CodegenError(f"constant {expr} is not real")
+        v = mpmath.mpf(sympy.Float(val, 70)._mpf_)
+        # the 70-digit value is correct to far better than a double ulp; pad one ulp anyway
+        lo, hi = _float_down(v), _float_up(v)
+        if lo == hi:
+            lo = float(np.nextafter(lo, -np.inf))
+            hi = float(np.nextafter(hi, np.inf))
+        return lo, hi
+
+
+def _num(x):
+    return repr(float(x)).replace("inf", "math.inf")
+
+
+class IntervalPrinter(Printer):
+    """Prints a sympy expression as straight-line calls to the interval kernels.
+
+    ``bind`` maps each free symbol to the base name of its (lo, hi) pair. ``_print(expr)``
+    appends lines to ``self.lines`` and returns the base name of the result.
+    """
+
+    printmethod = "_interval_code"
+
+    def __init__(self, bind, prefix="t", flag="fl"):
+        super().__init__()
+        self.bind = dict(bind)
+        self.prefix = prefix
+        self.flag = flag
+        self.lines = []
+        self.memo = {}
+        self.counter = 0
+
+    # -- helpers --------------------------------------------------------------------------
+    def _new(self):
+        self.counter += 1
+        return f"{self.prefix}{self.counter}"
+
+    def _emit(self, rhs, flagged=False):
+        name = self._new()
+        if flagged:
+            self.lines.append(f"{name}_lo, {name}_hi, _f = {rhs}")
+            self.lines.append(f"{self.flag} = max({self.flag}, _f)")
+        else:
+            self.lines.append(f"{name}_lo, {name}_hi = {rhs}")
+        return name
+
+    def _print(self, expr, **kwargs):
+        if expr in self.memo:
+            return self.memo[expr]
+        if expr.is_number and not expr.is_Symbol:
+            name = self._print_constant(expr)
+        else:
+            name = super()._print(expr, **kwargs)
+        self.memo[expr] = name
+        return name
+
+    def _print_constant(self, expr):
+        lo, hi = enclose_constant(expr)
+        name = self._new()
+        self.lines.append(f"{name}_lo, {name}_hi = {_num(lo)}, {_num(hi)}")
+        return name
+
+    def emptyPrinter(self, expr):
+        raise CodegenError(f"no interval rule for {type(expr).__name__}: {expr}")
+
+    def _ab(self, name):
+        return f"{name}_lo, {name}_hi"
+
+    # -- nodes ----------------------------------------------------------------------------
+    def _print_Symbol(self, expr):
+        if expr not in self.bind:
+            raise CodegenError(f"unbound symbol {expr}")
+        return self.bind[expr]
+
+    def _print_Add(self, expr):
+        consts = [a for a in expr.args if a.is_number]
+        terms = [a for a in expr.args if not a.is_number]
+        terms.sort(key=sympy.default_sort_key)
+        acc = self._print(terms[0])
+        for t in terms[1:]:
+            if t.could_extract_minus_sign():
+                acc = self._emit(f"i_sub({self._ab(acc)}, {self._ab(self._print(-t))})")
+            else:
+                acc = self._emit(f"i_add({self._ab(acc)}, {self._ab(self._print(t))})")
+        if consts:
+            c = self._print(sympy.Add(*consts))
+            acc = self._emit(f"i_add({self._ab(acc)}, {self._ab(c)})")
+        return acc
+
+    def _print_Mul(self, expr):
+        coeff, rest = expr.as_coeff_Mul()
+        if coeff == -1:
+            inner = self._print(rest)
+            return self._emit(f"i_neg({self._ab(inner)})")
+        factors = list(rest.args) if rest.is_Mul else [rest]
+        nums, dens = [], []
+        for f in factors:
+            if f.is_Pow and f.exp.is_Rational and f.exp.is_negative:
+                dens.append(sympy.Pow(f.base, -f.exp))
+            else:
+                nums.append(f)
+        nums.sort(key=sympy.default_sort_key)
+        acc = self._print(nums[0]) if nums else None
+        for f in nums[1:]:
+            acc = self._emit(f"i_mul({self._ab(acc)}, {self._ab(self._print(f))})")
+        if dens:
+            den = self._print(sympy.Mul(*dens))
+            if acc is None:
+                acc = self._emit(f"i_inv({self._ab(den)})")
+            else:
+                acc = self._emit(f"i_div({self._ab(acc)}, {self._ab(den)})")
+        if coeff != 1:
+            c = self._print(coeff)
+            acc = self._emit(f"i_mul({self._ab(acc)}, {self._ab(c)})")
+        return acc
+
+    def _print_Pow(self, expr):
+        base, exp = expr.base, expr.exp
+        if not exp.is_Rational:
+            raise CodegenError(f"non-constant or irrational exponent in {expr}")
+        if exp.is_Integer:
+            n = int(exp)
+            if abs(n) > MAX_INT_POWER:
+                raise CodegenError(f"exponent {n} too large in {expr}")
+            b = self._print(base)
+            if n == 0:
+                return self._print(sympy.Integer(1))
+            if n == 1:
+                return b
+            if n > 0:
+                if n == 2:
+                    return self._emit(f"i_sqr({self._ab(b)})")
+                return self._emit(f"i_pown({self._ab(b)}, {n})")
+            p = b if n == -1 else self._print(sympy.Pow(base, -n))
+            return self._emit(f"i_inv({self._ab(p)})")
+        if exp.q == 2:
+            b = self._print(base)
+            s = self._emit(f"i_sqrt({self._ab(b)})", flagged=True)
+            n = int(exp.p)
+            if n == 1:
+                return s
+            if abs(n) > MAX_INT_POWER:
+                raise CodegenError(f"exponent {exp} too large in {expr}")
+            m = abs(n)
+            p = s if m == 1 else self._emit(
+                f"i_sqr({self._ab(s)})" if m == 2 else f"i_pown({self._ab(s)}, {m})")
+            return p if n > 0 else self._emit(f"i_inv({self._ab(p)})")
+        raise CodegenError(f"unsupported exponent {exp} in {expr}")
+
+    def _func(self, name, expr, flagged=False):
+        if len(expr.args) != 1:
+            raise CodegenError(f"{name} takes one argument: {expr}")
+        a = self._print(expr.args[0])
+        return self._emit(f"i_{name}({self._ab(a)})", flagged=flagged)
+
+    def _print_sin(self, expr):
+        return self._func("sin", expr)
+
+    def _print_cos(self, expr):
+        return self._func("cos", expr)
+
+    def _print_exp(self, expr):
+        return self._func("exp", expr)
+
+    def _print_log(self, expr):
+        return self._func("log", expr, flagged=True)
+
+    def _print_Abs(self, expr):
+        return self._func("abs", expr)
+
+    def _print_MinMax(self, expr, op):
+        args = sorted(expr.args, key=sympy.default_sort_key)
+        acc = self._print(args[0])
+        for a in args[1:]:
+            acc = self._emit(f"i_{op}({self._ab(acc)}, {self._ab(self._print(a))})")
+        return acc
+
+    def _print_Min(self, expr):
+        return self._print_MinMax(expr, "min")
+
+    def _print_Max(self, expr):
+        return self._print_MinMax(expr, "max")
+
+    # numbers reach _print_constant; these exist so the dispatch is explicit
+    def _print_Number(self, expr):
+        return self._print_constant(expr)
+
+    def _print_NumberSymbol(self, expr):
+        return self._print_constant(expr)
+
+
+_HEADER = '''\
+# Generated by intervalws.codegen. Do not edit: the file name is a hash of its content.
+# interval kernels: {ihash}
+import math
+import numpy as np
+from intervalws.interval import *
+from intervalws._numba import kernel, prange
+'''
+
+
+def _interval_hash():
+    from . import interval
+    return hashlib.sha256(Path(interval.__file__).read_bytes()).hexdigest()[:16]
+
+
+def _prepare(exprs, variables):
+    exprs = [sympy.sympify(e) for e in exprs]
+    variables = list(variables)
+    free = set().union(*[e.free_symbols for e in exprs]) if exprs else set()
+    unknown = free - set(variables)
+    if unknown:
+        raise CodegenError(f"expressions use symbols not among the variables: "
+                           f"{sorted(map(str, unknown))}")
+    return exprs, variables
+
+
+def interval_source(exprs, variables, mean_value=True, name="ikernel"):
+    """Python source of a numba batch kernel evaluating ``exprs`` over boxes of ``variables``."""
+    exprs, variables = _prepare(exprs, variables)
+    n, k = len(variables), len(exprs)
+    body = []
+    ind = " " * 8
+    for j, v in enumerate(variables):
+        body.append(f"v{j}_lo = lo[{j}, i]")
+        body.append(f"v{j}_hi = hi[{j}, i]")
+    body.append("fl = 0")
+    nat = IntervalPrinter({v: f"v{j}" for j, v in enumerate(variables)}, prefix="a")
+    res = [nat._print(e) for e in exprs]
+    body += nat.lines
+    if mean_value:
+        grads = [[sympy.diff(e, v) for v in variables] for e in exprs]
+        for j in range(n):
+            body.append(f"m{j} = i_mid(v{j}_lo, v{j}_hi)")
+            body.append(f"d{j}_lo, d{j}_hi = i_sub(v{j}_lo, v{j}_hi, m{j}, m{j})")
+        body.append("flm = 0")
+        mid = IntervalPrinter({v: f"m{j}x" for j, v in enumerate(variables)}, prefix="b",
+                              flag="flm")
+        for j in range(n):
+            body.append(f"m{j}x_lo = m{j}")
+            body.append(f"m{j}x_hi = m{j}")
+        mres = [mid._print(e) for e in exprs]
+        body += mid.lines
+        gp = IntervalPrinter({v: f"v{j}" for j, v in enumerate(variables)}, prefix="c",
+                             flag="flm")
+        gp.memo = {}  # gradients share subexpressions among themselves
+        gres = [[None if g == 0 else gp._print(g) for g in row] for row in grads]
+        body += gp.lines
+    for r in range(k):
+        body.append(f"r_lo, r_hi = {res[r]}_lo, {res[r]}_hi")
+        if mean_value:
+            body.append(f"s_lo, s_hi = {mres[r]}_lo, {mres[r]}_hi")
+            for j in range(n):
+                if gres[r][j] is None:
+                    continue
+                g = gres[r][j]
+                body.append(f"p_lo, p_hi = i_mul({g}_lo, {g}_hi, d{j}_lo, d{j}_hi)")
+                body.append("s_lo, s_hi = i_add(s_lo, s_hi, p_lo, p_hi)")
+            body.append("if flm == 0 and s_lo <= s_hi:")
+            body.append("    r_lo = max(r_lo, s_lo)")
+            body.append("    r_hi = min(r_hi, s_hi)")
+        body.append(f"out_lo[{r}, i] = r_lo")
+        body.append(f"out_hi[{r}, i] = r_hi")
+    body.append("flag[i] = fl")
+    src = _HEADER.format(ihash=_interval_hash())
+    src += f"\n\n# variables: {[str(v) for v in variables]}\n"
+    for r, e in enumerate(exprs):
+        src += f"# out[{r}] = {sympy.sstr(e)[:2000]}\n"
+    src += f"@kernel\ndef {name}(lo, hi, out_lo, out_hi, flag):\n"
+    src += "    for i in prange(lo.shape[1]):\n"
+    src += "\n".join(ind + line for line in body) + "\n"
+    return src
+
+
+class _FloatPrinter(PythonCodePrinter):
+    def _print_Pow(self, expr, rational=False):
+        if expr.exp.is_Integer and 2 <= expr.exp <= 8:
+            b = self.parenthesize(expr.base, 100)
+            return "*".join([b] * int(expr.exp)) if expr.exp <= 3 else \
+                f"({b})**{int(expr.exp)}"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def float_source(exprs, variables, name="fkernel"):
+    """Python source of a numba batch kernel evaluating ``exprs`` at points (plain floats)."""
+    exprs, variables = _prepare(exprs, variables)
+    subs = {v: sympy.Symbol(f"v{j}") for j, v in enumerate(variables)}
+    exprs = [e.xreplace(subs) for e in exprs]
+    repl, red = sympy.cse(exprs, symbols=sympy.numbered_symbols("w"))
+    pr = _FloatPrinter({"fully_qualified_modules": True})
+    body = [f"v{j} = x[{j}, i]" for j in range(len(variables))]
+    for s, e in repl:
+        body.append(f"{s} = {pr.doprint(e)}")
+    for r, e in enumerate(red):
+        body.append(f"out[{r}, i] = {pr.doprint(e)}")
+    src = _HEADER.format(ihash=_interval_hash())
+    src += f"\n\n# variables: {[str(v) for v in variables]}\n"
+    src += f"@kernel\ndef {name}(x, out):\n    for i in prange(x.shape[1]):\n"
+    src += "\n".join(" " * 8 + line for line in body) + "\n"
+    return src
+
+
+_LOADED = {}
+
+
+def _load(src, name):
+    h = hashlib.sha256(src.encode()).hexdigest()[:20]
+    key = (h, name)
+    if key in _LOADED:
+        return _LOADED[key]
+    path = cache_dir() / f"iwk_{h}.py"
+    if not path.exists() or path.read_text() != src:
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(src)
+        os.replace(tmp, path)
+    modname = f"iwk_{h}"
+    spec = importlib.util.spec_from_file_location(modname, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = mod
+    spec.loader.exec_module(mod)
+    fn = getattr(mod, name)
+    _LOADED[key] = fn
+    return fn
+
+
+def _columns(lo, n):
+    a = np.ascontiguousarray(lo, dtype=np.float64)
+    if a.ndim != 2 or a.shape[0] != n:
+        raise ValueError(f"expected an array of shape ({n}, N), got {a.shape}")
+    return a
+
+
+class IntervalFunction:
+    """Certified enclosure of a list of expressions over boxes.
+
+    Call with ``lo, hi`` of shape ``(nvars, N)``; returns ``(out_lo, out_hi, flag)`` with
+    ``out_*`` of shape ``(nexpr, N)`` and ``flag`` of shape ``(N,)`` (see module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np, sympy
+    >>> x = sympy.Symbol("x")
+    >>> f = IntervalFunction([x**2 - 2*x], [x])
+    >>> lo, hi, flag = f(np.array([[0.9]]), np.array([[1.1]]))
+    >>> bool(lo[0, 0] <= -1.0 <= hi[0, 0])
+    True
+    """
+
+    def __init__(self, exprs, variables, mean_value=True):
+        self.exprs = [sympy.sympify(e) for e in exprs]
+        self.variables = list(variables)
+        self.mean_value = mean_value
+        self.source = interval_source(self.exprs, self.variables, mean_value)
+        self._fn = None
+
+    @property
+    def fn(self):
+        if self._fn is None:
+            self._fn = _load(self.source, "ikernel")
+        return self._fn
+
+    def __call__(self, lo, hi):
+        n = len(self.variables)
+        lo = _columns(lo, n)
+        hi = _columns(hi, n)
+        N = lo.shape[1]
+        out_lo = np.empty((len(self.exprs), N))
+        out_hi = np.empty((len(self.exprs), N))
+        flag = np.zeros(N, dtype=np.int64)
+        if N:
+            self.fn(lo, hi, out_lo, out_hi, flag)
+        return out_lo, out_hi, flag
+
+
+class FloatFunction:
+    """Plain float evaluation of a list of expressions at points ``x`` of shape (nvars, N)."""
+
+    def __init__(self, exprs, variables):
+        self.exprs = [sympy.sympify(e) for e in exprs]
+        self.variables = list(variables)
+        self.source = float_source(self.exprs, self.variables)
+        self._fn = None
+
+    @property
+    def fn(self):
+        if self._fn is None:
+            self._fn = _load(self.source, "fkernel")
+        return self._fn
+
+    def __call__(self, x):
+        x = _columns(x, len(self.variables))
+        out = np.empty((len(self.exprs), x.shape[1]))
+        if x.shape[1]:
+            self.fn(x, out)
+        return out
+
+
+def compile_interval(exprs, variables, mean_value=True):
+    return IntervalFunction(exprs, variables, mean_value)
+
+
+def compile_float(exprs, variables):
+    return FloatFunction(exprs, variables)
