@@ -190,15 +190,29 @@ def i_pown(a, b, n):
 
 
 @njit
+def _q_lo(x, y):
+    # quotient of two bounds, for a lower bound; inf / inf (NaN) stands for quotients of
+    # every magnitude in (0, inf) with the sign of x * y: its lower end is 0 or -inf
+    r = x / y
+    if r != r:
+        return 0.0 if (x > 0.0) == (y > 0.0) else -_INF
+    return r
+
+
+@njit
+def _q_hi(x, y):
+    r = x / y
+    if r != r:
+        return _INF if (x > 0.0) == (y > 0.0) else 0.0
+    return r
+
+
+@njit
 def i_div(a, b, c, d):
     """[a, b] / [c, d]; a divisor containing 0 gives the hull of the quotient set."""
     if c > 0.0 or d < 0.0:
-        q1 = a / c
-        q2 = a / d
-        q3 = b / c
-        q4 = b / d
-        lo = min(min(q1, q2), min(q3, q4))
-        hi = max(max(q1, q2), max(q3, q4))
+        lo = min(min(_q_lo(a, c), _q_lo(a, d)), min(_q_lo(b, c), _q_lo(b, d)))
+        hi = max(max(_q_hi(a, c), _q_hi(a, d)), max(_q_hi(b, c), _q_hi(b, d)))
         return dn(lo), up(hi)
     if a == 0.0 and b == 0.0 and not (c == 0.0 and d == 0.0):
         return 0.0, 0.0
