@@ -369,3 +369,36 @@ def test_python_kernels_match_compiled():
     finally:
         for name, f in originals.items():
             setattr(graph, name, f)
+
+
+def test_shuffled_grid_large_batches():
+    # many faces share a sweep position (batches longer than the insertion-sort cut-off)
+    a, b, c = 40, 37, 3
+    idx = np.stack(np.meshgrid(np.arange(a), np.arange(b), np.arange(c), indexing="ij"),
+                   axis=-1).reshape(-1, 3)
+    order = np.random.default_rng(5).permutation(len(idx))
+    lo = idx[order] * 2
+    hi = lo + 2
+    i, j = adjacency(lo, hi)
+    pairs = as_set(i, j)
+    assert len(pairs) == (a - 1) * b * c + a * (b - 1) * c + a * b * (c - 1)
+    pos = {tuple(p): k for k, p in enumerate(idx[order].tolist())}
+    for p, k in pos.items():  # every pair is a unit step of the grid
+        for t in range(3):
+            q = list(p)
+            q[t] += 1
+            if tuple(q) in pos:
+                assert (min(k, pos[tuple(q)]), max(k, pos[tuple(q)])) in pairs
+    assert components(lo, hi).max() == 0
+
+
+def test_threaded_path_matches_sequential(monkeypatch):
+    rng = np.random.default_rng(11)
+    idx = np.stack(np.meshgrid(*[np.arange(40)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    lo = idx[rng.permutation(len(idx))]
+    hi = lo + 1
+    monkeypatch.setattr(graph, "_THREADED_FROM", 1000)
+    threaded = as_set(*adjacency(lo, hi))
+    monkeypatch.setattr(graph, "_THREADED_FROM", 10 ** 12)
+    assert as_set(*adjacency(lo, hi)) == threaded
+    assert len(threaded) == 3 * 39 * 40 * 40
