@@ -1,0 +1,25 @@
+"""intervalws: certified workspace and joint-space maps of parallel robots.
+
+Every statement about a box is proven with interval arithmetic (outward rounding, Krawczyk
+certificates); what could not be decided at the requested resolution is reported as
+undecided. See the README for the command line and DESIGN notes.
+
+>>> import intervalws as iw
+>>> model = iw.load_model("orthoglide")
+>>> model.det_B.factor()
+-8*(-rho1 + x)*(-rho2 + y)*(-rho3 + z)
+"""
+
+from .errors import ModelError
+from .model import Model, load_model, list_models
+from .paving import Paving, INSIDE, OUTSIDE, UNDECIDED, PENDING
+from .maps import map_workspace, map_joint_space, resume
+from .connectivity import components
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ModelError", "Model", "load_model", "list_models", "Paving", "INSIDE", "OUTSIDE",
+    "UNDECIDED", "PENDING", "map_workspace", "map_joint_space", "resume", "components",
+    "__version__",
+]

@@ -1,0 +1,197 @@
+"""Workspace and joint-space maps: the paver applied to a robot model.
+
+``map_workspace`` paves the pose box; each box gets a certified number of inverse kinematic
+solutions within the joint limits (one *sheet* per solution branch, with the signs of det A,
+det B and the working mode on it). ``map_joint_space`` paves the joint box (or a slice of it)
+with certified numbers of direct kinematic solutions inside the model's pose box (the search
+domain: results say so in ``meta["search_domain"]``).
+"""
+
+import math
+
+import numpy as np
+import sympy
+
+from .errors import ModelError
+from .paving import pave, resume
+from .solve import System
+
+__all__ = ["map_workspace", "map_joint_space", "resume", "ikp_problem", "dkp_problem"]
+
+_PROBLEMS = {}
+
+
+def _check_eps(eps):
+    try:
+        e = float(eps)
+    except (TypeError, ValueError):
+        raise ValueError(f"eps must be a positive number, got {eps!r}") from None
+    if not (e > 0) or not math.isfinite(e):
+        raise ValueError(f"eps must be a positive finite number, got {eps!r}")
+    return e
+
+
+def _as_model(model):
+    from .model import Model, load_model
+    if isinstance(model, str):
+        return load_model(model)
+    if not isinstance(model, Model):
+        raise TypeError(f"expected a Model or a model name, got {type(model).__name__}")
+    return model
+
+
+def _float_bounds(pairs):
+    lo = np.array([float(a) for a, _ in pairs])
+    hi = np.array([float(b) for _, b in pairs])
+    # outward: the exact bounds are sympy numbers; nudge so the float box contains them
+    lo = np.nextafter(lo, -np.inf)
+    hi = np.nextafter(hi, np.inf)
+    return lo, hi
+
+
+def _exact_bounds(model, names, table):
+    return [table[n] for n in names]
+
+
+def _slice_subs(model, slice_, allowed, kind):
+    subs = {}
+    if not slice_:
+        return subs
+    names = {str(s): s for s in allowed}
+    for k, v in dict(slice_).items():
+        if k not in names:
+            raise ValueError(f"slice names {k!r}, which is not a {kind} of {model.name} "
+                             f"(expected one of {sorted(names)})")
+        try:
+            fv = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"slice value of {k!r} must be a number, got {v!r}") from None
+        if not math.isfinite(fv):
+            raise ValueError(f"slice value of {k!r} must be finite, got {v!r}")
+        val = sympy.Rational(str(v)) if isinstance(v, (int, float, str)) else sympy.nsimplify(v)
+        subs[names[k]] = val
+    return subs
+
+
+def _extras(model, subs):
+    ex = {"detA": [model.det_A.xreplace(subs)], "detB": [model.det_B.xreplace(subs)]}
+    if getattr(model, "decoupled", False):
+        mode = []
+        for eq, q in zip(model.equations, model.joints):
+            mode.append(sympy.diff(eq, q).xreplace(subs))
+        ex["mode"] = mode
+    return ex
+
+
+def ikp_problem(model, slice_=None):
+    """The inverse kinematic problem: pose coordinates paved, joints (+ passive) unknown."""
+    model = _as_model(model)
+    if model.constraints:
+        raise ValueError(f"{model.name} has pose constraints {list(model.constraints)}: its "
+                         f"pose coordinates are not independent, so its workspace cannot be "
+                         f"paved as a box; map its joint space instead")
+    subs = _slice_subs(model, slice_, model.pose, "pose coordinate")
+    params = [p for p in model.pose if p not in subs]
+    unknowns = list(model.joints) + list(model.passive)
+    table = dict(model.joint_limits)
+    table.update(model.bounds)
+    dom = _float_bounds([table[str(u)] for u in unknowns])
+    eqs = [e.xreplace(subs) for e in model.equations]
+    key = ("ikp", model.name, tuple(map(str, eqs)), tuple(map(str, params)))
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, subs))
+    pb = _PROBLEMS[key]
+    box = _float_bounds([model.bounds[str(p)] for p in params])
+    return pb, box, subs
+
+
+def dkp_problem(model, slice_=None):
+    """The direct kinematic problem: joints paved, pose (+ passive) unknown."""
+    model = _as_model(model)
+    subs = _slice_subs(model, slice_, model.joints, "joint")
+    params = [q for q in model.joints if q not in subs]
+    unknowns = list(model.pose) + list(model.passive)
+    dom = _float_bounds([model.bounds[str(u)] for u in unknowns])
+    eqs = [e.xreplace(subs) for e in list(model.equations) + list(model.constraints)]
+    key = ("dkp", model.name, tuple(map(str, eqs)), tuple(map(str, params)))
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, subs))
+    pb = _PROBLEMS[key]
+    box = _float_bounds([model.joint_limits[str(q)] for q in params])
+    return pb, box, subs
+
+
+def _check_slice_in_bounds(model, subs, table):
+    for s, v in subs.items():
+        lo, hi = table[str(s)]
+        if not (lo <= v <= hi):
+            raise ValueError(f"slice {s} = {float(v)} lies outside its bounds "
+                             f"[{float(lo)}, {float(hi)}]")
+
+
+def _decide(signs):
+    dec = ["count"]
+    if signs is True:
+        dec += ["detA", "detB"]
+    elif signs:
+        dec += list(signs)
+    return dec
+
+
+def _meta(model, kind, subs, eps, search):
+    return dict(model=model.name, kind=kind, parameters={k: str(v) for k, v in
+                                                          model.parameters.items()},
+                slice={str(k): str(v) for k, v in subs.items()}, search_domain=search,
+                eps_requested=eps)
+
+
+def map_workspace(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
+                  time_limit=None, progress=False):
+    """Certified map of the pose box: number of IKP solutions within joint limits per box.
+
+    Parameters
+    ----------
+    model : Model or str
+    eps : float, boxes narrower than ``eps`` in every coordinate are not split further
+    signs : False, True, or a list among ``"detA"``, ``"detB"``, ``"mode"``: also split until
+        these signs are decided on every sheet (or ``eps`` is reached)
+    slice : dict, fixes some pose coordinates (a section of the workspace)
+    max_boxes, time_limit : stop limits; the result is then incomplete and resumable
+    progress : show a tqdm progress bar
+
+    Returns
+    -------
+    Paving over the (free) pose coordinates.
+
+    Examples
+    --------
+    >>> import intervalws as iw
+    >>> ws = iw.map_workspace("orthoglide", eps=0.5)        # doctest: +SKIP
+    >>> sorted(ws.counts())                                  # doctest: +SKIP
+    [1, 2, 4, 8]
+    """
+    model = _as_model(model)
+    eps = _check_eps(eps)
+    pb, (lo, hi), subs = ikp_problem(model, slice)
+    _check_slice_in_bounds(model, subs, model.bounds)
+    return pave(pb, lo, hi, eps, decide=_decide(signs),
+                periodic=[str(p) for p in pb.params if str(p) in model.periodic],
+                max_boxes=max_boxes, time_limit=time_limit, progress=progress,
+                meta=_meta(model, "workspace", subs, eps, "joint limits"))
+
+
+def map_joint_space(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
+                    time_limit=None, progress=False):
+    """Certified map of the joint box: number of DKP solutions inside the pose box per box.
+
+    Same parameters as :func:`map_workspace`; ``slice`` fixes some joints, e.g.
+    ``{"rho1": 14.98}`` for a 2-D section of the 3-RPR joint space.
+    """
+    model = _as_model(model)
+    eps = _check_eps(eps)
+    pb, (lo, hi), subs = dkp_problem(model, slice)
+    _check_slice_in_bounds(model, subs, model.joint_limits)
+    return pave(pb, lo, hi, eps, decide=_decide(signs),
+                periodic=[str(p) for p in pb.params if str(p) in model.periodic],
+                max_boxes=max_boxes, time_limit=time_limit, progress=progress,
+                meta=_meta(model, "joint space", subs, eps, "pose box"))
