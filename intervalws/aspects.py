@@ -1,0 +1,635 @@
+"""Aspects, generalized aspects, basic regions and uniqueness domains from a certified paving.
+
+The nodes of the *sheet graph* are the sheets of a paving (one row of ``paving.sheets`` per
+certified solution branch over a box: for every point of the box exactly one solution lies
+in the region ``C`` and it lies in ``K``). Two sheets ``s`` (box ``a``) and ``s'`` (box ``b``)
+of face-adjacent boxes are
+
+* **proved the same** branch when ``K_s ⊂ C_s'`` or ``K_s' ⊂ C_s``: for a point ``p`` of the
+  shared face the solution of ``s`` lies in ``K_s``, hence in ``C_s'``, which holds exactly one
+  solution, the one of ``s'``. Each sheet's solution is continuous over its (closed) box, so
+  both join into one continuous branch over ``a ∪ b``;
+* **proved distinct** when ``K_s ∩ K_s' = ∅`` (a common solution on the face would lie in
+  both);
+* **unknown** otherwise ("ambiguous": reported, never guessed).
+
+An edge of the graph joins two sheets proved the same whose signs (det A, and det B or the
+working mode when asked) agree and are decided (nonzero). The components of the graph are
+the aspects (pavings of the workspace) or generalized aspects (with the working mode): each
+component is *proved* connected and singularity-free. Whether two components of the same
+signs might still be one aspect is answered conservatively: they *may connect* when a chain
+of undecided material (sheets with a sign 0, boxes without a certified count, ambiguous
+pairs) links them; otherwise they are certainly separate within the paved box (box faces
+of the paved box are a limit: an aspect cut by them appears as several components).
+
+Corner and edge contacts between boxes are not links (face adjacency only): aspects are
+open sets, so a path between two points of one aspect can always avoid them.
+
+Basic regions (:func:`basic_regions`) are components of joint-space boxes with the same
+certified number of DKP solutions of each det A sign; :func:`uniqueness_domains` turns
+them into the lower bound "at least n uniqueness domains in the aspects of this sign" where
+n is the largest such count (n solutions over one joint box lie in n distinct uniqueness
+domains).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .connectivity import paving_int_coords
+from .graph import adjacency, union_find_components
+from .paving import INSIDE, OUTSIDE
+
+__all__ = ["SheetGraph", "Aspect", "AspectList", "BasicRegion", "BasicRegions",
+           "UniquenessDomains", "sheet_graph", "aspects", "aspect_labels", "basic_regions",
+           "uniqueness_domains"]
+
+_KEYS = ("detA", "detB", "mode")
+TWO_PI = 2.0 * np.pi
+
+
+# ---------------------------------------------------------------------------------------------
+# helpers
+# ---------------------------------------------------------------------------------------------
+
+def _check_by(paving, by):
+    if isinstance(by, str):
+        by = (by,)
+    by = tuple(by)
+    if not by:
+        raise ValueError("by must name at least one sign, e.g. ('detA',)")
+    for k in by:
+        if k not in _KEYS:
+            raise ValueError(f"by names {k!r}; expected a tuple among {_KEYS}")
+        if k not in paving.sheets:
+            raise ValueError(f"the paving's sheets have no {k!r} signs")
+    if "mode" in by and paving.sheets["mode"].ndim == 2 and paving.sheets["mode"].shape[1] == 0:
+        raise ValueError("this paving has no working-mode signs (the model's legs are not "
+                         "decoupled); use by=('detA', 'detB') instead")
+    if "detA" not in by:
+        raise ValueError("by must include 'detA' (aspects are regions where det A != 0)")
+    return by
+
+
+def _sign_keys(paving, by):
+    """(S, k) int8 matrix of the asked signs of every sheet, and the decided mask (S,)."""
+    sh = paving.sheets
+    cols = []
+    for k in by:
+        v = np.asarray(sh[k], dtype=np.int8)
+        cols.append(v.reshape(v.shape[0], -1))
+    keys = np.concatenate(cols, axis=1) if cols else np.zeros((0, 0), np.int8)
+    decided = np.all(keys != 0, axis=1)
+    return keys, decided
+
+
+def _box_ranges(box, nbox):
+    """Sheets sorted by box: (order, start, stop) with sheets of box b at
+    order[start[b]:stop[b]]."""
+    order = np.argsort(box, kind="stable")
+    sb = box[order]
+    start = np.searchsorted(sb, np.arange(nbox), side="left")
+    stop = np.searchsorted(sb, np.arange(nbox), side="right")
+    return order, start, stop
+
+
+def _cross(order, start, stop, a, b):
+    """All (sheet of box a[e], sheet of box b[e]) pairs, e over the box pairs."""
+    na = (stop - start)[a]
+    nb = (stop - start)[b]
+    tot = na * nb
+    e = np.repeat(np.arange(a.size), tot)
+    off = np.arange(tot.sum()) - np.repeat(np.cumsum(tot) - tot, tot)
+    ia = off // np.maximum(nb[e], 1)
+    ib = off % np.maximum(nb[e], 1)
+    return order[start[a[e]] + ia], order[start[b[e]] + ib], e
+
+
+def _shifts(unknowns, periodic_unknowns):
+    """(T, m) shifts of the unknowns to try (0 and +-2 pi on each periodic unknown)."""
+    m = len(unknowns)
+    per = [i for i, u in enumerate(unknowns) if u in set(periodic_unknowns or ())]
+    shifts = [np.zeros(m)]
+    for i in per:
+        for sgn in (1.0, -1.0):
+            s = np.zeros(m)
+            s[i] = sgn * TWO_PI
+            shifts.append(s)
+    return np.array(shifts)
+
+
+def _contained(klo, khi, lo, hi, shifts):
+    """K ⊂ C up to one of the shifts (rows of (P, m) arrays)."""
+    res = np.zeros(klo.shape[0], bool)
+    for s in shifts:
+        res |= np.all((klo + s >= lo) & (khi + s <= hi), axis=1)
+    return res
+
+
+def _overlap(alo, ahi, blo, bhi, shifts):
+    res = np.zeros(alo.shape[0], bool)
+    for s in shifts:
+        res |= np.all((alo + s <= bhi) & (ahi + s >= blo), axis=1)
+    return res
+
+
+def _uncertified(paving):
+    """Boxes that may hold solutions not represented by a sheet."""
+    return (paving.status != OUTSIDE) & (paving.count < 0)
+
+
+# ---------------------------------------------------------------------------------------------
+# the sheet graph
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class SheetGraph:
+    """Links between sheets of face-adjacent boxes (indices are rows of ``paving.sheets``).
+
+    Attributes
+    ----------
+    n : int, number of sheets (nodes)
+    by : tuple of str, the signs compared
+    same_i, same_j : sheet pairs proved to be one continuous branch (whatever their signs)
+    edge_i, edge_j : the subset of those whose signs are decided and equal: the graph edges
+    ambiguous_i, ambiguous_j : pairs neither proved the same nor proved distinct, with
+        compatible signs (at least one undecided, or both equal), neither having a proved
+        partner in the other box: possibly one branch, not linked
+    conflict_i, conflict_j : pairs proved the same but with opposite decided signs (cannot
+        happen for sound certificates: a soundness alarm, never silently dropped)
+    box_i, box_j : the face-adjacent box pairs
+    decided : (n,) bool, all asked signs of the sheet are nonzero
+    keys : (n, k) int8, the asked signs of each sheet
+    """
+
+    n: int
+    by: tuple
+    same_i: np.ndarray
+    same_j: np.ndarray
+    edge_i: np.ndarray
+    edge_j: np.ndarray
+    ambiguous_i: np.ndarray
+    ambiguous_j: np.ndarray
+    conflict_i: np.ndarray
+    conflict_j: np.ndarray
+    box_i: np.ndarray
+    box_j: np.ndarray
+    decided: np.ndarray
+    keys: np.ndarray
+
+    @property
+    def ambiguous_boxes(self):
+        """(E, 2) box pairs whose sheets could not be matched one-to-one."""
+        return self._boxes_of(self.ambiguous_i, self.ambiguous_j)
+
+    def _boxes_of(self, i, j):
+        return getattr(self, "_sheet_box")[np.stack([i, j], axis=1)] if i.size else \
+            np.zeros((0, 2), np.int64)
+
+
+def sheet_graph(paving, by=("detA",), periodic_unknowns=()):
+    """Graph of the sheets of ``paving`` linked when proved to be one branch.
+
+    Parameters
+    ----------
+    paving : Paving with sheets (a map made with ``signs=["detA"]`` or ``signs=True``)
+    by : tuple among ``"detA"``, ``"detB"``, ``"mode"``: signs that must agree on an edge
+    periodic_unknowns : names of sheet coordinates (``paving.unknowns``) that are angles:
+        enclosures are also compared shifted by +-2 pi
+
+    Returns
+    -------
+    SheetGraph
+
+    Examples
+    --------
+    >>> import numpy as np, intervalws as iw
+    >>> p = iw.Paving.from_boxes([[0.0], [1.0]], [[1.0], [2.0]])
+    >>> p.sheets = dict(box=np.array([0, 1]), lo=np.array([[0.0], [0.5]]),
+    ...                 hi=np.array([[2.0], [3.0]]), klo=np.array([[1.0], [1.5]]),
+    ...                 khi=np.array([[1.6], [2.0]]), detA=np.array([1, 1], np.int8),
+    ...                 detB=np.zeros(2, np.int8), mode=np.zeros((2, 0), np.int8))
+    >>> g = sheet_graph(p)
+    >>> g.edge_i.tolist(), g.edge_j.tolist()
+    ([0], [1])
+    """
+    by = _check_by(paving, by)
+    sh = paving.sheets
+    box = np.asarray(sh["box"], dtype=np.int64)
+    S = box.size
+    keys, decided = _sign_keys(paving, by)
+    N = len(paving)
+    e0 = np.zeros(0, np.int64)
+    lo, hi, periodic, period = paving_int_coords(paving)
+    if N >= 2:
+        bi, bj = adjacency(lo, hi, periodic if periodic.any() else None, period)
+    else:
+        bi, bj = e0, e0
+    order, start, stop = _box_ranges(box, N)
+    si, sj, _ = _cross(order, start, stop, bi, bj)
+    shifts = _shifts(list(paving.unknowns), periodic_unknowns)
+    C_lo, C_hi = np.asarray(sh["lo"], float), np.asarray(sh["hi"], float)
+    K_lo, K_hi = np.asarray(sh["klo"], float), np.asarray(sh["khi"], float)
+    same = (_contained(K_lo[si], K_hi[si], C_lo[sj], C_hi[sj], shifts)
+            | _contained(K_lo[sj], K_hi[sj], C_lo[si], C_hi[si], shifts))
+    eq = np.all(keys[si] == keys[sj], axis=1)
+    both = decided[si] & decided[sj]
+    edge = same & eq & both
+    conflict = same & both & ~eq
+    # unknown pairs: not proved same, not proved distinct, signs compatible
+    maybe = ~same & _overlap(K_lo[si], K_hi[si], K_lo[sj], K_hi[sj], shifts)
+    compatible = np.all((keys[si] == keys[sj]) | (keys[si] == 0) | (keys[sj] == 0), axis=1)
+    maybe &= compatible
+    # a sheet with a proved partner in the other box cannot be another sheet's solution there
+    # (distinct sheets of a box hold distinct solutions)
+    if maybe.any() and same.any():
+        nb = np.int64(max(N, 1))
+        has = np.concatenate([si[same] * nb + box[sj[same]], sj[same] * nb + box[si[same]]])
+        maybe &= ~np.isin(si * nb + box[sj], has) & ~np.isin(sj * nb + box[si], has)
+    g = SheetGraph(n=S, by=by, same_i=si[same], same_j=sj[same], edge_i=si[edge],
+                   edge_j=sj[edge], ambiguous_i=si[maybe], ambiguous_j=sj[maybe],
+                   conflict_i=si[conflict], conflict_j=sj[conflict], box_i=bi, box_j=bj,
+                   decided=decided, keys=keys)
+    g._sheet_box = box
+    return g
+
+
+# ---------------------------------------------------------------------------------------------
+# aspects
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class Aspect:
+    """One component of the sheet graph: a proved connected, singularity-free region.
+
+    Attributes
+    ----------
+    index : int
+    sign : int, sign of det A (+1 / -1)
+    mode : tuple of int or None, working-mode signs (or ``(detB sign,)`` with
+        ``by=("detA", "detB")``), None when only det A was asked
+    nodes : int, number of (box, sheet) nodes
+    boxes : (n,) int64, indices of the distinct boxes it covers
+    volume : float, certified volume: every point of these boxes has a configuration in the
+        aspect (sum of the distinct box volumes)
+    bbox : (lo, hi) arrays, bounding box of its boxes
+    may_connect_through_undecided : bool, a chain of undecided material (sheets with a sign 0,
+        boxes without a certified count, ambiguous pairs) links it to another component of
+        the same signs: the two may be one aspect
+    touches_undecided : bool, it is linked to undecided material at all
+    group : int, components that may connect share a group number
+    sheets : (nodes,) int64, rows of ``paving.sheets``
+    """
+
+    index: int
+    sign: int
+    mode: tuple
+    nodes: int
+    boxes: np.ndarray
+    volume: float
+    bbox: tuple
+    may_connect_through_undecided: bool = False
+    touches_undecided: bool = False
+    group: int = -1
+    sheets: np.ndarray = field(default=None, repr=False)
+
+    def __repr__(self):
+        m = "" if self.mode is None else f", mode={self.mode}"
+        flag = ", may connect through undecided" if self.may_connect_through_undecided else ""
+        return (f"Aspect({self.index}: detA {'+' if self.sign > 0 else '-'}{m}, "
+                f"{self.nodes} nodes, {self.boxes.size} boxes, volume {self.volume:.4g}"
+                f"{flag})")
+
+
+class AspectList(list):
+    """A list of :class:`Aspect` with the per-sheet ``labels`` (-1: not in an aspect), the
+    ``graph`` and the ``groups`` of possibly connected components."""
+
+    labels = None
+    graph = None
+    groups = None
+
+    def summary(self):
+        return [dict(index=a.index, sign=a.sign, mode=a.mode, nodes=a.nodes,
+                     boxes=int(a.boxes.size), volume=a.volume,
+                     may_connect_through_undecided=a.may_connect_through_undecided,
+                     group=a.group) for a in self]
+
+
+def aspect_labels(paving, by=("detA",), graph=None, periodic_unknowns=()):
+    """Aspect label of every sheet (rows of ``paving.sheets``), -1 for sheets with an
+    undecided sign. Labels follow the order of :func:`aspects`."""
+    return aspects(paving, by=by, graph=graph, periodic_unknowns=periodic_unknowns).labels
+
+
+def aspects(paving, by=("detA",), graph=None, periodic_unknowns=()):
+    """Aspects (``by=("detA",)``) or generalized aspects (``by=("detA", "mode")`` or
+    ``("detA", "detB")``) of a paving with sheets.
+
+    Parameters
+    ----------
+    paving : Paving made with ``signs=["detA"]`` (or ``signs=True`` for working modes)
+    by : signs that are constant on a component
+    graph : a :func:`sheet_graph` of this paving (computed when None)
+    periodic_unknowns : see :func:`sheet_graph`
+
+    Returns
+    -------
+    AspectList of :class:`Aspect`, largest volume first within each sign key; ``.labels``
+    is the aspect index of every sheet (-1 when a sign is undecided).
+
+    Examples
+    --------
+    >>> import intervalws as iw
+    >>> ws = iw.map_workspace("orthoglide", eps=0.2, signs=True)     # doctest: +SKIP
+    >>> [a.mode for a in iw.aspects(ws, by=("detA", "mode"))][:2]     # doctest: +SKIP
+    [(1, 1, 1), (-1, -1, -1)]
+    """
+    by = _check_by(paving, by)
+    g = graph if graph is not None else sheet_graph(paving, by, periodic_unknowns)
+    if tuple(g.by) != by:
+        raise ValueError(f"graph was built with by={g.by}, not {by}")
+    S = g.n
+    box = np.asarray(paving.sheets["box"], dtype=np.int64)
+    raw = union_find_components(S, g.edge_i, g.edge_j) if S else np.zeros(0, np.int64)
+    raw = np.where(g.decided, raw, -1)
+    vols = paving.box_volumes()
+    comps = np.unique(raw[raw >= 0])
+    # order: by sign key (detA + first), then volume descending
+    info = []
+    for c in comps:
+        members = np.nonzero(raw == c)[0]
+        bxs = np.unique(box[members])
+        key = tuple(int(v) for v in g.keys[members[0]])
+        info.append((key, float(vols[bxs].sum()), members, bxs))
+    info.sort(key=lambda t: (tuple(-k for k in t[0]), -t[1]))
+    labels = np.full(S, -1, np.int64)
+    out = AspectList()
+    for idx, (key, vol, members, bxs) in enumerate(info):
+        labels[members] = idx
+        mode = None if len(key) == 1 else tuple(key[1:])
+        bb = (paving.lower[bxs].min(axis=0), paving.upper[bxs].max(axis=0))
+        out.append(Aspect(index=idx, sign=key[0], mode=mode, nodes=members.size, boxes=bxs,
+                          volume=vol, bbox=bb, sheets=members))
+    _connect_through_undecided(paving, g, labels, out)
+    out.labels = labels
+    out.graph = g
+    return out
+
+
+def _connect_through_undecided(paving, g, labels, out):
+    """Flag components that a chain of undecided material links to another component of the
+    same signs (see module docstring). Nodes: sheets 0..S-1, then one wildcard node per box
+    without a certified count (solutions that no sheet represents)."""
+    S = g.n
+    box = np.asarray(paving.sheets["box"], dtype=np.int64)
+    unc = _uncertified(paving)
+    wild = np.full(len(paving), -1, np.int64)
+    wb = np.nonzero(unc)[0]
+    wild[wb] = S + np.arange(wb.size)
+    n = S + wb.size
+    undecided_node = np.concatenate([~g.decided, np.ones(wb.size, bool)])
+    li, lj = [g.same_i, g.ambiguous_i], [g.same_j, g.ambiguous_j]
+    # a wildcard links to the sheets of its box and of adjacent boxes, and to wildcards
+    own = np.nonzero(unc[box])[0]
+    li.append(own)
+    lj.append(wild[box[own]])
+    order, start, stop = _box_ranges(box, len(paving))
+    for a, b in ((g.box_i, g.box_j), (g.box_j, g.box_i)):
+        sel = unc[a]
+        aa, bb = a[sel], b[sel]
+        cnt = (stop - start)[bb]
+        rep = np.repeat(np.arange(aa.size), cnt)
+        offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        sheets_b = order[start[bb[rep]] + offs]
+        li.append(wild[aa[rep]])
+        lj.append(sheets_b)
+        both = sel & unc[b]
+        li.append(wild[a[both]])
+        lj.append(wild[b[both]])
+    li = np.concatenate(li).astype(np.int64)
+    lj = np.concatenate(lj).astype(np.int64)
+    lab = np.concatenate([labels, np.full(wb.size, -1, np.int64)])
+    # clusters of undecided nodes
+    uu = undecided_node[li] & undecided_node[lj]
+    cl = union_find_components(n, li[uu], lj[uu]) if n else np.zeros(0, np.int64)
+    # aspect <-> cluster touches, and aspect <-> aspect ambiguous pairs
+    k = len(out)
+    ta = []
+    tc = []
+    for x, y in ((li, lj), (lj, li)):
+        t = (lab[x] >= 0) & undecided_node[y]
+        ta.append(lab[x[t]])
+        tc.append(cl[y[t]])
+    ta = np.concatenate(ta)
+    tc = np.concatenate(tc)
+    touched = np.zeros(k, bool)
+    touched[ta] = True
+    # union aspects touching a common cluster and those linked by ambiguous pairs
+    ai, aj = [], []
+    if ta.size:
+        o = np.lexsort((ta, tc))
+        ta_s, tc_s = ta[o], tc[o]
+        first = np.r_[True, tc_s[1:] != tc_s[:-1]]
+        head = np.maximum.accumulate(np.where(first, np.arange(ta_s.size), 0))
+        ai.append(ta_s[head])
+        aj.append(ta_s)
+    amb = (lab[g.ambiguous_i] >= 0) & (lab[g.ambiguous_j] >= 0)
+    ai.append(lab[g.ambiguous_i[amb]])
+    aj.append(lab[g.ambiguous_j[amb]])
+    ai = np.concatenate(ai) if ai else np.zeros(0, np.int64)
+    aj = np.concatenate(aj) if aj else np.zeros(0, np.int64)
+    # only components of the same signs can be one aspect
+    keyid = np.array([hash((a.sign, a.mode)) for a in out], dtype=np.int64) if k else \
+        np.zeros(0, np.int64)
+    keep = keyid[ai] == keyid[aj] if ai.size else np.zeros(0, bool)
+    ai, aj = ai[keep], aj[keep]
+    groups = union_find_components(k, ai, aj) if k else np.zeros(0, np.int64)
+    gsize = np.bincount(groups, minlength=k) if k else np.zeros(0, np.int64)
+    for a in out:
+        a.group = int(groups[a.index])
+        a.touches_undecided = bool(touched[a.index])
+        a.may_connect_through_undecided = bool(gsize[groups[a.index]] > 1)
+    out.groups = [np.nonzero(groups == q)[0] for q in range(int(groups.max()) + 1)] if k \
+        else []
+
+
+# ---------------------------------------------------------------------------------------------
+# basic regions and uniqueness domains
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class BasicRegion:
+    """Joint-space boxes, face-connected, with the same certified DKP counts per sign.
+
+    Attributes
+    ----------
+    index : int
+    counts : dict {det A sign: number of DKP solutions with that sign}, e.g. {1: 2, -1: 2}
+    total : int, total number of DKP solutions (within the search domain)
+    boxes : (n,) int64, box indices of the joint paving
+    volume : float
+    bbox : (lo, hi)
+    """
+
+    index: int
+    counts: dict
+    total: int
+    boxes: np.ndarray
+    volume: float
+    bbox: tuple
+
+    def __repr__(self):
+        c = ", ".join(f"{'+' if s > 0 else '-'}: {n}" for s, n in sorted(self.counts.items(),
+                                                                        reverse=True))
+        return (f"BasicRegion({self.index}: {self.total} solutions ({c}), "
+                f"{self.boxes.size} boxes, volume {self.volume:.4g})")
+
+
+class BasicRegions(list):
+    """A list of :class:`BasicRegion`; ``.labels`` (N,) region of every box (-1: counts not
+    certified), ``.undecided_volume`` (volume of those boxes), ``.pairs`` (N, 2) the
+    (n+, n-) counts per box (-1 where not certified)."""
+
+    labels = None
+    pairs = None
+    undecided_volume = 0.0
+
+
+def _sign_pairs(paving):
+    """(N, 2) certified numbers of sheets with det A > 0 and < 0 per box, -1 when the count
+    is not certified or a sheet's det A sign is undecided."""
+    N = len(paving)
+    box = np.asarray(paving.sheets["box"], dtype=np.int64)
+    dA = np.asarray(paving.sheets["detA"], dtype=np.int8)
+    npos = np.bincount(box[dA > 0], minlength=N)
+    nneg = np.bincount(box[dA < 0], minlength=N)
+    nzero = np.bincount(box[dA == 0], minlength=N)
+    nall = np.bincount(box, minlength=N)
+    ok = (paving.count >= 0) & (nzero == 0) & (nall == np.maximum(paving.count, 0))
+    pairs = np.stack([npos, nneg], axis=1).astype(np.int64)
+    pairs[~ok] = -1
+    return pairs
+
+
+def basic_regions(joint_paving):
+    """Basic regions: face-connected joint-space boxes with constant (n+, n-), the certified
+    numbers of DKP solutions with det A > 0 and det A < 0.
+
+    Boxes with an uncertified count or an undecided det A sign on a sheet belong to no region
+    (label -1); with the characteristic surfaces and singularities they form the boundaries.
+    Regions with no solution (0, 0) are included.
+
+    Parameters
+    ----------
+    joint_paving : Paving from ``map_joint_space(model, eps, signs=["detA"])``
+
+    Returns
+    -------
+    BasicRegions, largest volume first.
+
+    Examples
+    --------
+    >>> import intervalws as iw
+    >>> js = iw.map_joint_space("3rpr", eps=1.0, signs=["detA"],
+    ...                         slice={"rho1": 14.98})             # doctest: +SKIP
+    >>> sorted({r.total for r in iw.basic_regions(js)})           # doctest: +SKIP
+    [0, 2, 4, 6]
+    """
+    if "detA" not in joint_paving.sheets:
+        raise ValueError("the paving has no det A signs: map it with signs=['detA']")
+    pairs = _sign_pairs(joint_paving)
+    N = len(joint_paving)
+    good = pairs[:, 0] >= 0
+    lo, hi, periodic, period = paving_int_coords(joint_paving)
+    if N >= 2:
+        bi, bj = adjacency(lo, hi, periodic if periodic.any() else None, period)
+    else:
+        bi = bj = np.zeros(0, np.int64)
+    link = good[bi] & good[bj] & np.all(pairs[bi] == pairs[bj], axis=1)
+    lab = union_find_components(N, bi[link], bj[link]) if N else np.zeros(0, np.int64)
+    lab = np.where(good, lab, -1)
+    vols = joint_paving.box_volumes()
+    info = []
+    for c in np.unique(lab[lab >= 0]):
+        bx = np.nonzero(lab == c)[0]
+        info.append((float(vols[bx].sum()), bx))
+    info.sort(key=lambda t: -t[0])
+    labels = np.full(N, -1, np.int64)
+    out = BasicRegions()
+    for idx, (vol, bx) in enumerate(info):
+        labels[bx] = idx
+        npos, nneg = (int(v) for v in pairs[bx[0]])
+        out.append(BasicRegion(index=idx, counts={1: npos, -1: nneg}, total=npos + nneg,
+                               boxes=bx, volume=vol,
+                               bbox=(joint_paving.lower[bx].min(axis=0),
+                                     joint_paving.upper[bx].max(axis=0))))
+    out.labels = labels
+    out.pairs = pairs
+    out.undecided_volume = float(vols[~good & (joint_paving.status != OUTSIDE)].sum())
+    return out
+
+
+@dataclass
+class UniquenessDomains:
+    """What the joint-space map proves about the uniqueness domains.
+
+    Attributes
+    ----------
+    joint_paving : Paving
+    regions : BasicRegions
+    max_count : dict {det A sign: largest certified number of DKP solutions of that sign
+        over one basic region}
+    lower_bound : dict {det A sign: at least this many uniqueness domains lie in the aspects
+        of that sign} (= ``max_count``: n solutions over one joint box lie in n distinct
+        uniqueness domains)
+    cuspidal : bool or None, True when some aspect sign holds two or more solutions over one
+        joint box (the robot can change assembly mode without crossing a singularity, if the
+        aspect of that sign is connected); None when nothing was certified
+    """
+
+    joint_paving: object
+    regions: BasicRegions
+    max_count: dict
+    lower_bound: dict
+    cuspidal: object
+
+    @property
+    def total_lower_bound(self):
+        return int(sum(self.lower_bound.values()))
+
+
+def uniqueness_domains(model, eps=0.05, *, slice=None, joint_paving=None, **kwargs):
+    """Lower bounds on the number of uniqueness domains from a certified joint-space map.
+
+    Parameters
+    ----------
+    model : Model or str
+    eps : float, resolution of the joint-space map
+    slice : dict, fix some joints (a section: the bounds then hold for that section's
+        solutions, still lower bounds for the robot)
+    joint_paving : an existing ``map_joint_space(..., signs=["detA"])`` result to reuse
+    **kwargs : passed to :func:`intervalws.map_joint_space` (``max_boxes``, ``time_limit``)
+
+    Returns
+    -------
+    UniquenessDomains
+
+    Examples
+    --------
+    >>> import intervalws as iw
+    >>> ud = iw.uniqueness_domains("3rpr", eps=1.0, slice={"rho1": 14.98})   # doctest: +SKIP
+    >>> ud.lower_bound                                                       # doctest: +SKIP
+    {1: 3, -1: 3}
+    """
+    if joint_paving is None:
+        from .maps import map_joint_space
+        joint_paving = map_joint_space(model, eps, signs=["detA"], slice=slice, **kwargs)
+    regions = basic_regions(joint_paving)
+    mx = {1: 0, -1: 0}
+    for r in regions:
+        for s in (1, -1):
+            mx[s] = max(mx[s], r.counts[s])
+    cusp = None if not len(regions) else bool(max(mx.values()) >= 2)
+    return UniquenessDomains(joint_paving=joint_paving, regions=regions, max_count=dict(mx),
+                             lower_bound=dict(mx), cuspidal=cusp)
