@@ -1,0 +1,411 @@
+"""The ``intervalws`` command line.
+
+::
+
+    intervalws models                                   built-in models, one per line
+    intervalws show MODEL                               equations, det A, det B, bounds, limits
+    intervalws map MODEL [--eps E] [--space pose|joint] [--slice NAME=VALUE ...] [--signs]
+                         [--max-boxes N] [--time-limit S] [--out DIR] [--save FILE.npz]
+                         [--json] [--progress | --no-progress]
+    intervalws path MODEL (--pose x=EXPR ... | --joints rho1=EXPR ...) --t T0 T1
+                         [--mode +++] [--json]
+
+MODEL is a built-in name (``intervalws models``) or a path to a ``.toml`` file. Exit codes:
+0 success, 2 bad input (unknown model, invalid model file, bad argument; one line on stderr),
+1 internal error (one line; ``--debug`` prints the traceback).
+
+Examples
+--------
+>>> main(["models"])                                     # doctest: +SKIP
+orthoglide   3 pose / 3 joints  Orthoglide: 3-PRR Delta-like translational robot, ...
+0
+"""
+
+import argparse
+import importlib
+import json
+import math
+import sys
+import traceback
+
+__all__ = ["main", "build_parser"]
+
+PROG = "intervalws"
+
+
+class _Usage(Exception):
+    """Bad command-line input: reported in one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise _Usage(f"{message} (see '{self.prog} --help')")
+
+    def exit(self, status=0, message=None):
+        if message:
+            (sys.stderr if status else sys.stdout).write(message)
+        raise SystemExit(status)
+
+
+# --------------------------------------------------------------------------------------------
+# parsing
+# --------------------------------------------------------------------------------------------
+
+def _assignment(text):
+    """``NAME=VALUE`` -> (name, value text)."""
+    name, sep, value = text.partition("=")
+    name, value = name.strip(), value.strip()
+    if not sep or not name or not value:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return name, value
+
+
+def _positive_float(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def build_parser():
+    """The argparse parser of the ``intervalws`` command (for docs and tests)."""
+    common = _Parser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="print the traceback of internal errors")
+
+    p = _Parser(prog=PROG, description="Certified workspace and joint-space maps of parallel "
+                                       "robots (interval analysis).",
+                epilog="MODEL is a built-in name (see 'intervalws models') or a path to a "
+                       ".toml model file.")
+    p.add_argument("--debug", action="store_true", default=False,
+                   help="print the traceback of internal errors")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    sub.add_parser("models", parents=[common], help="list the built-in models",
+                   description="List the built-in models: name, dimension, description.")
+
+    s = sub.add_parser("show", parents=[common], help="show a model",
+                       description="Show a model: equations, det A, det B, bounds, limits.")
+    s.add_argument("model", metavar="MODEL")
+    s.add_argument("--json", action="store_true", help="print JSON")
+
+    m = sub.add_parser("map", parents=[common], help="map the workspace or the joint space",
+                       description="Certified map of the pose box (--space pose: number of "
+                                   "IKP solutions per box) or of the joint box (--space "
+                                   "joint: number of DKP solutions per box).")
+    m.add_argument("model", metavar="MODEL")
+    m.add_argument("--eps", type=_positive_float, default=None,
+                   help="minimum box width (default: 0.1 for pose maps, 1/50 of the widest "
+                        "joint range for joint maps)")
+    m.add_argument("--space", choices=("pose", "joint"), default="pose",
+                   help="pave the pose box (workspace) or the joint box (default: pose)")
+    m.add_argument("--slice", type=_assignment, nargs="+", action="extend", default=[],
+                   metavar="NAME=VALUE", help="fix coordinates (a section), e.g. rho1=14.98")
+    m.add_argument("--signs", action="store_true",
+                   help="also split until the signs of det A and det B are decided")
+    m.add_argument("--max-boxes", type=_positive_int, default=None, metavar="N",
+                   help="stop after processing N boxes (the rest is reported pending)")
+    m.add_argument("--time-limit", type=_positive_float, default=None, metavar="S",
+                   help="stop after S seconds (the rest is reported pending)")
+    m.add_argument("--out", metavar="DIR", help="write the HTML report and summary.json here")
+    m.add_argument("--save", metavar="FILE.npz", help="save the paving (Paving.load reads it)")
+    m.add_argument("--json", action="store_true", help="print the summary as JSON")
+    m.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="show a progress bar (default: when stderr is a terminal)")
+
+    t = sub.add_parser("path", parents=[common], help="check a trajectory for singularities",
+                       description="Certified check of a pose or joint trajectory: "
+                                   "singularity-free, singular, or undecided.")
+    t.add_argument("model", metavar="MODEL")
+    g = t.add_mutually_exclusive_group(required=True)
+    g.add_argument("--pose", type=_assignment, nargs="+", metavar="NAME=EXPR",
+                   help="pose trajectory, e.g. x=8/7*sin(t)^3 y=... z=...")
+    g.add_argument("--joints", type=_assignment, nargs="+", metavar="NAME=EXPR",
+                   help="joint trajectory, e.g. rho1=2+cos(t) ...")
+    t.add_argument("--t", nargs=2, metavar=("T0", "T1"), default=("0", "1"),
+                   help="time interval (expressions, e.g. -pi pi; default 0 1)")
+    t.add_argument("--mode", metavar="SIGNS", default=None,
+                   help="working mode: one sign per leg, e.g. +++ or +1,-1,+1")
+    t.add_argument("--json", action="store_true", help="print the verdict as JSON")
+    return p
+
+
+def _slice_dict(pairs):
+    out = {}
+    for name, value in pairs:
+        if name in out:
+            raise ValueError(f"--slice gives {name!r} twice")
+        out[name] = value
+    return out
+
+
+def _mode(text):
+    if text is None:
+        return None
+    t = text.replace(" ", "")
+    if t and set(t) <= {"+", "-"}:
+        return tuple(+1 if c == "+" else -1 for c in t)
+    try:
+        vals = tuple(int(x) for x in t.split(","))
+    except ValueError:
+        vals = ()
+    if not vals or any(v not in (1, -1) for v in vals):
+        raise ValueError(f"--mode expects signs such as +++ or +1,-1,+1, got {text!r}")
+    return vals
+
+
+# --------------------------------------------------------------------------------------------
+# commands
+# --------------------------------------------------------------------------------------------
+
+def _load(name):
+    from .model import load_model
+    return load_model(name)
+
+
+def cmd_models(args, out):
+    from .errors import ModelError
+    from .model import list_models
+    names = list_models()
+    width = max((len(n) for n in names), default=0)
+    for n in names:
+        try:
+            m = _load(n)
+        except ModelError as err:           # a broken built-in should not hide the others
+            print(f"{n:<{width}}  (cannot load: {err})", file=out)
+            continue
+        dim = f"{len(m.pose)} pose / {len(m.joints)} joints"
+        print(f"{n:<{width}}  {dim:<18}  {m.description}", file=out)
+    return 0
+
+
+def cmd_show(args, out):
+    from .report import _model_info
+    m = _load(args.model)
+    info = _model_info(m)
+    if args.json:
+        info["periodic"] = sorted(m.periodic)
+        info["operation_modes"] = list(m.operation_modes)
+        print(json.dumps(info, indent=2), file=out)
+        return 0
+    print(f"{m.name}: {m.description}", file=out)
+    if m.source:
+        print(f"source: {m.source}", file=out)
+    print(f"pose X: {', '.join(info['pose'])}    joints q: {', '.join(info['joints'])}"
+          + (f"    passive p: {', '.join(info['passive'])}" if info["passive"] else ""),
+          file=out)
+    if m.periodic:
+        print(f"periodic (2 pi): {', '.join(sorted(m.periodic))}", file=out)
+    if info["parameters"]:
+        print("parameters: " + ", ".join(f"{k} = {v}" for k, v in info["parameters"].items()),
+              file=out)
+    print("equations F(X, q, p) = 0:", file=out)
+    for e in info["equations"]:
+        print(f"  {e}", file=out)
+    if info["constraints"]:
+        print("pose constraints:", file=out)
+        for e in info["constraints"]:
+            print(f"  {e}", file=out)
+    print(f"det A (parallel singularities) = {info['det_A']}", file=out)
+    print(f"det B (serial singularities)   = {info['det_B']}", file=out)
+    print("bounds (pose box):", file=out)
+    for k, (a, b) in info["bounds"].items():
+        print(f"  {k} in [{a}, {b}]", file=out)
+    print("joint limits:", file=out)
+    for k, (a, b) in info["joint_limits"].items():
+        print(f"  {k} in [{a}, {b}]", file=out)
+    if m.operation_modes:
+        print(f"operation modes: {', '.join(m.operation_modes)}", file=out)
+    return 0
+
+
+def _default_eps(model, space):
+    if space == "pose":
+        return 0.1
+    widths = [float(b - a) for a, b in model.joint_limits.values()]
+    return max(widths) / 50.0
+
+
+def _summary_table(paving, s):
+    """Human summary: one line of settings, then volume per class and per status."""
+    eps = s["eps"]
+    if isinstance(eps, list) and len(set(eps)) == 1:
+        eps = eps[0]
+    from .report import slice_text
+    sl = slice_text(s["slice"])
+    t = s["timings"]["elapsed_s"]
+    lines = [f"{s['model']}: {s['kind']} over ({', '.join(s['variables'])})"
+             + (f", slice {sl}" if sl else "") + f", eps {eps}: {s['run_status']}, "
+             f"{s['boxes']} boxes" + (f", {t:.3g} s" if t is not None else "")]
+    total = s["volumes"]["paved_box"] or 1.0
+    width = max([len(r["label"]) for r in s["classes"]] + [10])
+    lines.append(f"  {'class':<{width}}  {'volume':>12}  {'share':>7}  {'boxes':>8}")
+    for r in s["classes"]:
+        lines.append(f"  {r['label']:<{width}}  {r['volume']:>12.6g}  "
+                     f"{100 * r['volume'] / total:>6.2f}%  {r['boxes']:>8}")
+    lines.append(f"  {'-' * (width + 33)}")
+    for name in ("inside", "outside", "undecided", "pending"):
+        v = s["volumes"][name]
+        lines.append(f"  {name:<{width}}  {v:>12.6g}  {100 * v / total:>6.2f}%  "
+                     f"{s['boxes_by_status'][name]:>8}")
+    if not s["complete"]:
+        lines.append(f"  run stopped early ({s['run_status']}): pending boxes were not "
+                     f"processed")
+    return "\n".join(lines)
+
+
+def cmd_map(args, out):
+    from .maps import map_joint_space, map_workspace
+    from .report import report, summary
+    model = _load(args.model)
+    eps = args.eps if args.eps is not None else _default_eps(model, args.space)
+    progress = args.progress if args.progress is not None else sys.stderr.isatty()
+    fn = map_workspace if args.space == "pose" else map_joint_space
+    paving = fn(model, eps, signs=args.signs, slice=_slice_dict(args.slice) or None,
+                max_boxes=args.max_boxes, time_limit=args.time_limit, progress=progress)
+    if args.save:
+        paving.save(args.save)
+    if args.out:
+        index = report(paving, args.out, model=model)
+        with open(index.replace("index.html", "summary.json"), encoding="utf-8") as f:
+            s = json.load(f)
+    else:
+        s = summary(paving, model)
+    if args.json:
+        print(json.dumps(s, indent=2, default=str), file=out)
+    else:
+        print(_summary_table(paving, s), file=out)
+        if args.save:
+            print(f"paving saved to {args.save}", file=out)
+        if args.out:
+            print(f"report written to {index}", file=out)
+    return 0
+
+
+def _trajectory_module():
+    try:
+        return importlib.import_module("intervalws.trajectory")
+    except ModuleNotFoundError as err:
+        if err.name in ("intervalws.trajectory",):
+            return None
+        raise
+
+
+def _jsonable(res):
+    if isinstance(res, dict):
+        d = dict(res)
+    elif hasattr(res, "_asdict"):
+        d = res._asdict()
+    elif hasattr(res, "__dict__"):
+        d = {k: v for k, v in vars(res).items() if not k.startswith("_")}
+    else:
+        d = {"result": res}
+    for k in ("singularity_free", "singular_times"):
+        if k not in d and hasattr(res, k):
+            d[k] = getattr(res, k)
+    return json.loads(json.dumps(d, default=_to_builtin))
+
+
+def _to_builtin(v):
+    import numpy as np
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (set, frozenset, tuple)):
+        return list(v)
+    return str(v)
+
+
+def cmd_path(args, out):
+    traj = _trajectory_module()
+    if traj is None:
+        raise _Usage("trajectory checking is not available yet (intervalws.trajectory is not "
+                     "installed)")
+    model = _load(args.model)
+    t = tuple(v.strip() for v in args.t)
+    kwargs = dict(t=t, working_mode=_mode(args.mode))
+    if args.pose:
+        kwargs["pose"] = _slice_dict(args.pose)
+    else:
+        kwargs["joints"] = _slice_dict(args.joints)
+    res = traj.check_trajectory(model, **kwargs)
+    if args.json:
+        print(json.dumps(_jsonable(res), indent=2), file=out)
+        return 0
+    free = getattr(res, "singularity_free", None)
+    verdict = {True: "singularity-free (certified)", False: "singular (certified)",
+               None: "undecided"}.get(free, str(free))
+    print(f"{model.name}: trajectory over t in [{t[0]}, {t[1]}]: {verdict}",
+          file=out)
+    for lo, hi in getattr(res, "singular_times", None) or []:
+        print(f"  singular for some t in [{float(lo):.12g}, {float(hi):.12g}]", file=out)
+    return 0
+
+
+def _protect_times(argv):
+    """Let ``--t -pi pi`` through: argparse would take ``-pi`` for an option. A leading space
+    marks the two values as values (stripped in :func:`cmd_path`)."""
+    out = list(argv)
+    for i, a in enumerate(out):
+        if a == "--":
+            break
+        if a == "--t":
+            for j in (i + 1, i + 2):
+                if j < len(out) and out[j].startswith("-") and out[j] != "--":
+                    out[j] = " " + out[j]
+    return out
+
+
+_COMMANDS = {"models": cmd_models, "show": cmd_show, "map": cmd_map, "path": cmd_path}
+
+
+def main(argv=None, out=None):
+    """Run the command line; returns the exit code (0 ok, 1 internal error, 2 bad input)."""
+    from .errors import ModelError
+    out = out if out is not None else sys.stdout
+    argv = _protect_times(list(sys.argv[1:] if argv is None else argv))
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        debug = debug or getattr(args, "debug", False)
+        if not args.command:
+            build_parser().print_help(out)
+            return 2
+        return _COMMANDS[args.command](args, out)
+    except SystemExit as ex:                 # --help, --version
+        return ex.code if isinstance(ex.code, int) else (0 if ex.code is None else 2)
+    except (_Usage, ModelError, ValueError) as err:
+        if debug:
+            traceback.print_exc()
+        msg = " ".join(str(err).split()) or type(err).__name__
+        print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:                 # an internal error: one line unless --debug
+        if debug:
+            traceback.print_exc()
+        msg = " ".join(str(err).split())
+        print(f"{PROG}: internal error: {type(err).__name__}: {msg}", file=sys.stderr)
+        if not debug:
+            print("run with --debug for the traceback", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,499 @@
+"""Matplotlib figures of pavings (an optional layer: nothing else in the package imports it).
+
+Every function takes ``ax=None`` (a new :class:`matplotlib.figure.Figure` is made when none is
+given, never through ``pyplot``) and returns the artists it drew, so callers can restyle them.
+Boxes are coloured with one fixed qualitative palette (Okabe-Ito based, legible for colour
+blind readers), the same in every figure:
+
+- a certified number of solutions ``k`` gets ``count_color(k)`` (0 solutions: light grey),
+- ``undecided`` boxes are orange, ``pending`` boxes dark grey, and inside boxes whose number
+  of solutions is not certified (at least one solution, count open) are light purple.
+
+Legends go outside the axes, on the right, so that they never cover the drawing.
+
+Examples
+--------
+>>> import numpy as np, intervalws as iw
+>>> from intervalws.plotting import plot_paving
+>>> p = iw.Paving.from_boxes([[0, 0], [1, 0]], [[1, 1], [2, 1]], status=[1, 2],
+...                          variables=["rho2", "rho3"])
+>>> p.count[:] = [2, -1]
+>>> artists = plot_paving(p)
+>>> artists[0].axes.get_xlabel()
+'rho2'
+"""
+
+import numpy as np
+
+from .paving import INSIDE, OUTSIDE, UNDECIDED, PENDING
+
+__all__ = ["plot_paving", "plot_boxes_3d", "plot_singular_curve", "plot_volumes",
+           "count_color", "STATUS_COLORS", "section_mask", "new_axes", "add_legend",
+           "volume_rows"]
+
+# certified counts 1, 2, 3, ... (0 is OUTSIDE_COLOR); cycled past the end
+_COUNT_PALETTE = ["#56B4E9",  # sky blue        1
+                  "#009E73",  # bluish green    2
+                  "#CC79A7",  # reddish purple  3
+                  "#0072B2",  # blue            4
+                  "#D55E00",  # vermillion      5
+                  "#882255",  # wine            6
+                  "#44AA99",  # teal            7
+                  "#332288",  # indigo          8
+                  "#999933",  # olive           9
+                  "#117733"]  # green          10
+OUTSIDE_COLOR = "#E4E4E4"
+UNDECIDED_COLOR = "#E69F00"    # orange
+PENDING_COLOR = "#555555"
+UNCOUNTED_COLOR = "#C9B3E6"    # inside, count not certified
+SINGULAR_COLOR = "#000000"
+
+STATUS_COLORS = {INSIDE: "#0072B2", OUTSIDE: OUTSIDE_COLOR, UNDECIDED: UNDECIDED_COLOR,
+                 PENDING: PENDING_COLOR}
+STATUS_LABELS = {INSIDE: "inside (certified)", OUTSIDE: "outside (certified)",
+                 UNDECIDED: "undecided", PENDING: "pending"}
+_STATUS_ORDER = (INSIDE, OUTSIDE, UNDECIDED, PENDING)
+
+
+def count_color(k):
+    """Colour of the class "exactly ``k`` solutions" (``k >= 0``)."""
+    k = int(k)
+    if k <= 0:
+        return OUTSIDE_COLOR
+    return _COUNT_PALETTE[(k - 1) % len(_COUNT_PALETTE)]
+
+
+def _solutions(k):
+    return f"{k} solution" if k == 1 else f"{k} solutions"
+
+
+def new_axes(projection=None, figsize=(6.4, 4.8)):
+    """A fresh Axes on a new :class:`matplotlib.figure.Figure` (no pyplot state)."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig.add_subplot(projection=projection)
+
+
+def _problem_word(paving):
+    kind = paving.meta.get("kind", "")
+    return {"workspace": "IKP", "joint space": "DKP"}.get(kind, "")
+
+
+# --------------------------------------------------------------------------------------------
+# selecting boxes
+# --------------------------------------------------------------------------------------------
+
+def section_mask(paving, section):
+    """Boxes cut by the section ``{name: value, ...}`` (a mask over the boxes).
+
+    A box is kept when ``lower <= value < upper`` in each fixed coordinate (or ``value`` equals
+    the upper face of the paved box), so the kept boxes partition the section: no two of them
+    overlap in the drawing.
+    """
+    mask = np.ones(len(paving), bool)
+    for name, value in dict(section or {}).items():
+        if name not in paving.variables:
+            raise ValueError(f"section names {name!r}, which is not a coordinate of this "
+                             f"paving (expected one of {paving.variables})")
+        j = paving.variables.index(name)
+        v = float(value)
+        lo, hi = float(paving.box_lo[j]), float(paving.box_hi[j])
+        if not (lo <= v <= hi):
+            raise ValueError(f"section {name} = {v} lies outside the paved range "
+                             f"[{lo:.6g}, {hi:.6g}]")
+        l, u = paving.lower[:, j], paving.upper[:, j]
+        mask &= (l <= v) & ((v < u) | ((v == u) & (u >= hi)))
+    return mask
+
+
+def _plane_coords(paving, section, coords):
+    fixed = list(dict(section or {}))
+    for name in fixed:
+        if name not in paving.variables:
+            raise ValueError(f"section names {name!r}, which is not a coordinate of this "
+                             f"paving (expected one of {paving.variables})")
+    if coords is None:
+        coords = [v for v in paving.variables if v not in fixed]
+    coords = list(coords)
+    for c in coords:
+        if c not in paving.variables:
+            raise ValueError(f"coords names {c!r}, which is not a coordinate of this paving "
+                             f"(expected one of {paving.variables})")
+        if c in fixed:
+            raise ValueError(f"{c!r} is both a drawn coordinate and a section coordinate")
+    if len(coords) != 2:
+        raise ValueError(f"a 2-D drawing needs two free coordinates; this paving has "
+                         f"{paving.variables} and the section fixes {fixed}: pass "
+                         f"section={{name: value}} for all but two, or coords=[a, b]")
+    free = [v for v in paving.variables if v not in fixed and v not in coords]
+    if free:
+        raise ValueError(f"coordinates {free} are neither drawn nor fixed: add them to "
+                         f"section={{...}}")
+    return [paving.variables.index(c) for c in coords]
+
+
+def _classes(paving, idx, color_by):
+    """[(label, colour, member indices)] in legend order."""
+    st = paving.status[idx]
+    out = []
+    if color_by == "status":
+        for s in _STATUS_ORDER:
+            sel = idx[st == s]
+            if sel.size:
+                out.append((STATUS_LABELS[s], STATUS_COLORS[s], sel))
+        return out
+    if color_by != "count":
+        raise ValueError(f"color_by must be 'count' or 'status', got {color_by!r}")
+    cnt = paving.count[idx]
+    for k in np.unique(cnt[cnt >= 0]):
+        sel = idx[cnt == k]
+        out.append((_solutions(int(k)), count_color(k), sel))
+    rest = [("at least 1 (count undecided)", UNCOUNTED_COLOR, (cnt < 0) & (st == INSIDE)),
+            ("undecided", UNDECIDED_COLOR, (cnt < 0) & (st == UNDECIDED)),
+            ("pending", PENDING_COLOR, (cnt < 0) & (st == PENDING))]
+    for label, color, m in rest:
+        if m.any():
+            out.append((label, color, idx[m]))
+    return out
+
+
+def _rectangles(lo, hi):
+    return np.stack([np.stack([lo[:, 0], lo[:, 1]], 1), np.stack([hi[:, 0], lo[:, 1]], 1),
+                     np.stack([hi[:, 0], hi[:, 1]], 1), np.stack([lo[:, 0], hi[:, 1]], 1)], 1)
+
+
+def _legend(ax, handles, title):
+    return ax.legend(handles=handles, title=title, loc="upper left",
+                     bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False,
+                     fontsize="small", title_fontsize="small")
+
+
+def add_legend(ax, collections, title=None):
+    """A legend outside the axes (right side) with one patch per labelled collection.
+
+    Use it after overlaying several drawings made with ``legend=False``.
+    """
+    from matplotlib.patches import Patch
+    handles = []
+    for c in collections:
+        label = c.get_label() if hasattr(c, "get_label") else None
+        if not label or label.startswith("_"):
+            continue
+        fc = c.get_facecolor()
+        fc = fc[0] if len(fc) else "none"
+        handles.append(Patch(facecolor=fc, edgecolor="#888888", linewidth=0.5, label=label))
+    return _legend(ax, handles, title)
+
+
+def _label_axes(ax, paving, jx, jy, equal):
+    ax.set_xlabel(paving.variables[jx])
+    ax.set_ylabel(paving.variables[jy])
+    ax.set_xlim(paving.box_lo[jx], paving.box_hi[jx])
+    ax.set_ylim(paving.box_lo[jy], paving.box_hi[jy])
+    if equal is None:
+        periodic = set(getattr(paving, "periodic", ()))
+        wx = paving.box_hi[jx] - paving.box_lo[jx]
+        wy = paving.box_hi[jy] - paving.box_lo[jy]
+        equal = (paving.variables[jx] not in periodic and paving.variables[jy] not in periodic
+                 and 0.25 <= wx / wy <= 4.0)
+    if equal:
+        ax.set_aspect("equal", adjustable="box")
+
+
+# --------------------------------------------------------------------------------------------
+# 2-D drawings
+# --------------------------------------------------------------------------------------------
+
+def plot_paving(paving, ax=None, color_by="count", section=None, coords=None, legend=True,
+                equal=None, edges=None):
+    """Draw a 2-D paving, or a 2-D section of a higher-dimensional one.
+
+    Parameters
+    ----------
+    paving : Paving
+    ax : matplotlib Axes, optional (a new Figure is made when omitted)
+    color_by : ``"count"`` (certified number of solutions; legend "0 solutions",
+        "2 solutions", ..., "undecided", "pending") or ``"status"``
+    section : dict, e.g. ``{"z": 1.0}``: fixes all coordinates but two; the boxes cut by the
+        section are drawn (see :func:`section_mask`)
+    coords : the two coordinates to draw, in (horizontal, vertical) order; default: the
+        coordinates not fixed by ``section``, in paving order
+    legend : bool, draw a legend outside the axes, on the right
+    equal : bool or None, equal axis scales (default: when both coordinates are lengths of
+        comparable range)
+    edges : bool or None, thin box edges (default: when fewer than 3000 boxes are drawn)
+
+    Returns
+    -------
+    list of artists: one PolyCollection per class (each labelled), then the legend if drawn.
+
+    Examples
+    --------
+    >>> import intervalws as iw
+    >>> p = iw.Paving.from_boxes([[0, 0, 0]], [[1, 1, 1]], variables=["x", "y", "z"])
+    >>> [a.get_label() for a in plot_paving(p, section={"z": 0.5}, color_by="status")][:1]
+    ['inside (certified)']
+    """
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Patch
+
+    jx, jy = _plane_coords(paving, section, coords)
+    if ax is None:
+        ax = new_axes()
+    idx = np.nonzero(section_mask(paving, section))[0]
+    if edges is None:
+        edges = idx.size < 3000
+    artists = []
+    handles = []
+    for z, (label, color, sel) in enumerate(_classes(paving, idx, color_by)):
+        lo = paving.lower[sel][:, [jx, jy]]
+        hi = paving.upper[sel][:, [jx, jy]]
+        pc = PolyCollection(_rectangles(lo, hi), facecolors=color, label=label,
+                            edgecolors="white" if edges else "none",
+                            linewidths=0.3 if edges else 0.0, antialiaseds=bool(edges),
+                            zorder=1 + 0.01 * z)
+        ax.add_collection(pc)
+        artists.append(pc)
+        handles.append(Patch(facecolor=color, edgecolor="#888888", linewidth=0.5,
+                             label=label))
+    _label_axes(ax, paving, jx, jy, equal)
+    if section:
+        ax.set_title(", ".join(f"{k} = {float(v):.4g}" for k, v in section.items()),
+                     fontsize="medium")
+    if legend and handles:
+        word = _problem_word(paving)
+        title = (f"{word} solutions" if word else "solutions") if color_by == "count" \
+            else "box status"
+        artists.append(_legend(ax, handles, title))
+    return artists
+
+
+def _sign_undecided_mask(paving, which):
+    sh = paving.sheets
+    if which not in sh or "box" not in sh or len(sh["box"]) == 0:
+        return np.zeros(len(paving), bool)
+    sg = np.asarray(sh[which])
+    zero = np.any(sg.reshape(sg.shape[0], -1) == 0, axis=1)
+    boxes = np.asarray(sh["box"])[zero]
+    return np.bincount(boxes, minlength=len(paving)).astype(bool)
+
+
+def plot_singular_curve(paving, ax=None, which="detA", section=None, coords=None,
+                        color=SINGULAR_COLOR, label=None, legend=False):
+    """Overlay the boxes where the sign of det A (or det B) is undecided on some sheet.
+
+    These boxes enclose the singular set (det A = 0: parallel singularities; ``which="detB"``
+    for serial ones) of the solution branches certified over them. Boxes without any sheet
+    (outside, or undecided count) are not drawn: their singularities are unknown. Map with
+    ``signs=True`` for a tight enclosure; without it the boxes are larger.
+
+    Returns
+    -------
+    list of artists (one PolyCollection, possibly empty; the legend if asked for).
+    """
+    from matplotlib.collections import PolyCollection
+
+    if which not in ("detA", "detB"):
+        raise ValueError(f"which must be 'detA' or 'detB', got {which!r}")
+    jx, jy = _plane_coords(paving, section, coords)
+    if ax is None:
+        ax = new_axes()
+        _label_axes(ax, paving, jx, jy, None)
+    mask = section_mask(paving, section) & _sign_undecided_mask(paving, which)
+    idx = np.nonzero(mask)[0]
+    if label is None:
+        label = f"det {which[-1]} = 0 possible"
+    lo = paving.lower[idx][:, [jx, jy]]
+    hi = paving.upper[idx][:, [jx, jy]]
+    pc = PolyCollection(_rectangles(lo, hi), facecolors=color, edgecolors="none",
+                        linewidths=0.0, label=label, zorder=5)
+    ax.add_collection(pc)
+    artists = [pc]
+    if legend:
+        artists.append(add_legend(ax, artists))
+    return artists
+
+
+def plot_volumes(paving, ax=None):
+    """Horizontal bar chart of the volume of each class (counts, undecided, pending).
+
+    Returns the list of bar containers' patches and text labels.
+    """
+    if ax is None:
+        ax = new_axes(figsize=(6.4, 3.2))
+    rows = volume_rows(paving)
+    labels = [r["label"] for r in rows]
+    vols = [r["volume"] for r in rows]
+    total = max(float(np.prod(paving.box_hi - paving.box_lo)), 1e-300)
+    ypos = np.arange(len(rows))[::-1]
+    bars = ax.barh(ypos, vols, color=[r["color"] for r in rows], edgecolor="#666666",
+                   linewidth=0.5)
+    ax.set_yticks(ypos, labels)
+    word = _problem_word(paving)
+    ax.set_xlabel("volume (product of the box widths in " + ", ".join(paving.variables) + ")")
+    ax.set_title(f"volume per class{' (' + word + ' solutions)' if word else ''}",
+                 fontsize="medium")
+    vmax = max(vols) if vols and max(vols) > 0 else 1.0
+    ax.set_xlim(0, vmax * 1.3)
+    texts = [ax.text(v + 0.01 * vmax, y, f"{v:.4g} ({100 * v / total:.1f} %)",
+                     va="center", fontsize="small") for v, y in zip(vols, ypos)]
+    return list(bars) + texts
+
+
+def volume_rows(paving):
+    """[{label, volume, boxes, color}] per class: each certified count, the inside boxes with
+    an undecided count, undecided, pending. The volumes add up to the paved box."""
+    v = paving.box_volumes()
+    rows = []
+    cnt, st = paving.count, paving.status
+    for k in np.unique(cnt[cnt >= 0]):
+        m = cnt == k
+        rows.append(dict(label=_solutions(int(k)), count=int(k), volume=float(v[m].sum()),
+                         boxes=int(m.sum()), color=count_color(k)))
+    for label, color, m in (("at least 1 (count undecided)", UNCOUNTED_COLOR,
+                             (cnt < 0) & (st == INSIDE)),
+                            ("undecided", UNDECIDED_COLOR, (cnt < 0) & (st == UNDECIDED)),
+                            ("pending", PENDING_COLOR, (cnt < 0) & (st == PENDING))):
+        if m.any():
+            rows.append(dict(label=label, count=None, volume=float(v[m].sum()),
+                             boxes=int(m.sum()), color=color))
+    return rows
+
+
+# --------------------------------------------------------------------------------------------
+# 3-D rendering
+# --------------------------------------------------------------------------------------------
+
+# faces of the unit cube: (dimension, side), vertex order, brightness (light from above)
+_FACES = [(0, 0, 0.70), (0, 1, 0.88), (1, 0, 0.62), (1, 1, 0.78), (2, 0, 0.55), (2, 1, 1.0)]
+
+
+def _visible_faces(lo, hi):
+    """(box, face number) pairs of the faces not shared with another drawn box.
+
+    Faces of neighbouring boxes of a paving are bit-identical when the boxes have the same
+    extent along the face, so an exact match of (dimension, position, extent) finds them.
+    A face only partly covered by smaller neighbours is kept (drawn, hidden behind them).
+    """
+    n = lo.shape[0]
+    keys = []
+    for f, (k, side, _) in enumerate(_FACES):
+        o = [j for j in range(3) if j != k]
+        pos = hi[:, k] if side else lo[:, k]
+        keys.append(np.column_stack([np.full(n, k, float), pos, lo[:, o], hi[:, o]]))
+    keys = np.concatenate(keys)
+    _, inv, cnt = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    visible = cnt[inv.ravel()] == 1
+    face = np.repeat(np.arange(6), n)
+    box = np.tile(np.arange(n), 6)
+    return box[visible], face[visible]
+
+
+def _face_polygons(lo, hi, box, face):
+    polys = np.empty((box.size, 4, 3))
+    for f, (k, side, _) in enumerate(_FACES):
+        m = face == f
+        if not m.any():
+            continue
+        b = box[m]
+        a, c = [j for j in range(3) if j != k]
+        pts = np.empty((b.size, 4, 3))
+        pts[:, :, k] = (hi if side else lo)[b, k][:, None]
+        pts[:, :, a] = np.stack([lo[b, a], hi[b, a], hi[b, a], lo[b, a]], 1)
+        pts[:, :, c] = np.stack([lo[b, c], lo[b, c], hi[b, c], hi[b, c]], 1)
+        polys[m] = pts
+    return polys
+
+
+def plot_boxes_3d(paving, ax=None, select=None, color=None, max_boxes=20000, alpha=1.0,
+                  legend=True, seed=0):
+    """3-D rendering of the outer faces of some boxes of a 3-D paving (mplot3d).
+
+    Parameters
+    ----------
+    paving : Paving with three coordinates
+    ax : a 3-D Axes (``projection="3d"``), optional
+    select : boolean mask over the boxes, or a status name (``"inside"``, ``"undecided"``,
+        ...); default: the inside boxes
+    color : one matplotlib colour for all boxes, or None to colour by certified count
+    max_boxes : at most this many boxes are drawn: faces shared by two drawn boxes are dropped
+        first, then the boxes with a visible face are subsampled (fixed ``seed``) if needed
+    alpha : face opacity
+
+    Returns
+    -------
+    list of artists: one Poly3DCollection per colour class, then the legend if drawn.
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from matplotlib.colors import to_rgba
+    from matplotlib.patches import Patch
+
+    if len(paving.variables) != 3:
+        raise ValueError(f"plot_boxes_3d needs a 3-D paving, got {paving.variables}; use "
+                         f"plot_paving for 2-D ones")
+    if ax is None:
+        ax = new_axes(projection="3d")
+    if select is None:
+        select = "inside"
+    if isinstance(select, str):
+        names = {STATUS_LABELS[s].split(" ")[0]: s for s in _STATUS_ORDER}
+        if select not in names:
+            raise ValueError(f"select must be a mask or one of {sorted(names)}, got "
+                             f"{select!r}")
+        mask = paving.status == names[select]
+    else:
+        mask = np.asarray(select, bool)
+        if mask.shape != (len(paving),):
+            raise ValueError(f"select mask must have shape ({len(paving)},), got "
+                             f"{mask.shape}")
+    idx = np.nonzero(mask)[0]
+    lo, hi = paving.lower[idx], paving.upper[idx]
+    box, face = _visible_faces(lo, hi)
+    keep = np.unique(box)
+    if keep.size > max_boxes:
+        rng = np.random.default_rng(seed)
+        chosen = np.zeros(idx.size, bool)
+        chosen[rng.choice(keep, size=max_boxes, replace=False)] = True
+        m = chosen[box]
+        box, face = box[m], face[m]
+    if color is None:
+        classes = _classes(paving, idx, "count")
+        pos = np.full(len(paving), -1)
+        pos[idx] = np.arange(idx.size)
+        groups = [(label, c, pos[sel]) for label, c, sel in classes]
+    else:
+        groups = [(None, color, np.arange(idx.size))]
+    shade = np.array([s for _, _, s in _FACES])
+    artists, handles = [], []
+    for label, c, members in groups:
+        m = np.isin(box, members)
+        if not m.any():
+            continue
+        polys = _face_polygons(lo, hi, box[m], face[m])
+        rgba = np.array(to_rgba(c, alpha))
+        fc = np.repeat(rgba[None, :], polys.shape[0], 0)
+        fc[:, :3] *= shade[face[m]][:, None]
+        pc = Poly3DCollection(polys, facecolors=fc, edgecolors="none", linewidths=0.0,
+                              label=label)
+        ax.add_collection3d(pc)
+        artists.append(pc)
+        if label is not None:
+            handles.append(Patch(facecolor=c, edgecolor="#888888", linewidth=0.5,
+                                 label=label))
+    for j, setlim in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
+        setlim(paving.box_lo[j], paving.box_hi[j])
+    ax.set_xlabel(paving.variables[0])
+    ax.set_ylabel(paving.variables[1])
+    ax.set_zlabel(paving.variables[2])
+    try:
+        ax.set_box_aspect(tuple(paving.box_hi - paving.box_lo), zoom=0.9)
+    except TypeError:                       # matplotlib < 3.6 has no zoom
+        ax.set_box_aspect(tuple(paving.box_hi - paving.box_lo))
+    if legend and handles:
+        word = _problem_word(paving)
+        # inside the axes, upper left: a free corner of the default 3-D view (a legend
+        # outside a 3-D axes is clipped by the layout engine)
+        artists.append(ax.legend(handles=handles, title=f"{word} solutions" if word
+                                 else "solutions", loc="upper left", fontsize="small",
+                                 title_fontsize="small", framealpha=0.9))
+    return artists
