@@ -235,6 +235,10 @@ def _parse_path(model, spec, names, kind):
     return out
 
 
+def _fmt(names, values):
+    return "{" + ", ".join(f"{n}: {float(v):.12g}" for n, v in zip(names, values)) + "}"
+
+
 def _start_vector(start, names, field):
     if not isinstance(start, dict):
         raise ModelError(_FILE, field, f"expected a dict of values of ({', '.join(names)}), "
@@ -848,12 +852,12 @@ def _check(model, pose, joints, t, working_mode, start, tol, max_pieces, eps, sp
         u_start = _start_vector(start, kin.U_names, "start")
         x, ok, _ = kin.problem.newton(d0[:, None], u_start[:, None])
         if not ok[0]:
-            raise ValueError(f"start: Newton from {dict(zip(kin.U_names, u_start))} does not "
+            raise ValueError(f"start: Newton from {_fmt(kin.U_names, u_start)} does not "
                              f"converge to a configuration at t0 = {t0}")
         u0 = x[:, 0]
         if np.max(np.abs(u0 - u_start) / (1 + np.abs(u_start))) > 1e-6:
-            raise ValueError(f"start {dict(zip(kin.U_names, u_start))} is not a configuration "
-                             f"at t0 = {t0} (nearest root {dict(zip(kin.U_names, u0))})")
+            raise ValueError(f"start {_fmt(kin.U_names, u_start)} is not a configuration "
+                             f"at t0 = {t0} (nearest root {_fmt(kin.U_names, u0)})")
 
         def check_start(br, clo, chi):
             return bool(np.all(u_start >= clo) and np.all(u_start <= chi))
