@@ -337,22 +337,28 @@ def cmd_path(args, out):
                      "installed)")
     model = _load(args.model)
     t = tuple(v.strip() for v in args.t)
-    kwargs = dict(t=t, working_mode=_mode(args.mode))
+    kwargs = dict(t=t)
+    if args.mode is not None:
+        kwargs["working_mode"] = _mode(args.mode)
     if args.pose:
         kwargs["pose"] = _slice_dict(args.pose)
     else:
         kwargs["joints"] = _slice_dict(args.joints)
     res = traj.check_trajectory(model, **kwargs)
     if args.json:
-        print(json.dumps(_jsonable(res), indent=2), file=out)
+        d = res.to_dict() if hasattr(res, "to_dict") else res
+        print(json.dumps(_jsonable(d), indent=2), file=out)
         return 0
     free = getattr(res, "singularity_free", None)
-    verdict = {True: "singularity-free (certified)", False: "singular (certified)",
-               None: "undecided"}.get(free, str(free))
-    print(f"{model.name}: trajectory over t in [{t[0]}, {t[1]}]: {verdict}",
-          file=out)
+    verdict = getattr(res, "verdict", None) or {
+        True: "singularity-free (certified)", False: "singular (certified)",
+        None: "undecided"}.get(free, str(free))
+    print(f"{model.name}: path over t in [{t[0]}, {t[1]}]: {verdict}", file=out)
     for lo, hi in getattr(res, "singular_times", None) or []:
-        print(f"  singular for some t in [{float(lo):.12g}, {float(hi):.12g}]", file=out)
+        print(f"  singular time in [{float(lo):.12g}, {float(hi):.12g}] (certified)", file=out)
+    for lo, hi in getattr(res, "clusters", None) or []:
+        print(f"  possible tangency / multiple root in [{float(lo):.12g}, {float(hi):.12g}]"
+              f" (undecided)", file=out)
     return 0
 
 

@@ -485,6 +485,10 @@ def plot_boxes_3d(paving, ax=None, select=None, color=None, max_boxes=20000, alp
     ax.set_xlabel(paving.variables[0])
     ax.set_ylabel(paving.variables[1])
     ax.set_zlabel(paving.variables[2])
+    from matplotlib.ticker import MaxNLocator
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):   # few ticks: no clash at the corners
+        axis.set_major_locator(MaxNLocator(nbins=4))
+    ax.tick_params(labelsize="small")
     try:
         ax.set_box_aspect(tuple(paving.box_hi - paving.box_lo), zoom=0.9)
     except TypeError:                       # matplotlib < 3.6 has no zoom

@@ -222,6 +222,8 @@ def _figures(paving):
         for ax in axs:
             arts += [c for c in ax.collections]
         _merged_legend(axs[-1], arts, sol)
+        fig.suptitle(_plane_title(paving, f"number of {sol} on three sections"),
+                     fontsize="medium")
         figs.append(("fig1_sections_count",
                      f"Sections {cut} = " + ", ".join(f"{v:.4g}" for v in vals)
                      + f": certified number of {sol} per box. Orange boxes are undecided at "

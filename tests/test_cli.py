@@ -196,10 +196,10 @@ def test_path_calls_check_trajectory(capsys, monkeypatch):
     assert rc == 0, err
     assert calls == [("orthoglide", dict(pose={"x": "8/7*sin(t)^3", "y": "0", "z": "0"},
                                          t=("-pi", "pi"), working_mode=(1, 1, -1)))]
-    assert "singular (certified)" in out and "0.5" in out
+    assert "singular (certified)" in out and "singular time in [0.5, " in out
     rc, out, err = run(capsys, "path", "orthoglide", "--joints", "rho1=1+t", "--json")
     assert rc == 0, err
     assert json.loads(out)["singularity_free"] is False
-    assert calls[-1][1]["joints"] == {"rho1": "1+t"}
+    assert calls[-1][1] == dict(joints={"rho1": "1+t"}, t=("0", "1"))
     rc, out, err = run(capsys, "path", "orthoglide", "--joints", "rho1=t", "--mode", "+x")
     assert_one_line_error(rc, out, err)
