@@ -34,10 +34,11 @@ decoupled model and keeping its certified roots that the followed branch does no
 Examples
 --------
 >>> import intervalws as iw
+>>> from intervalws.trajectory import check_trajectory
 >>> model = iw.load_model("orthoglide")
->>> res = iw.check_trajectory(model, pose={"x": "1/2*cos(t)", "y": "1/2*sin(t)", "z": "1/5"},
-...                           t=(0, "2*pi"), working_mode=(1, 1, 1))   # doctest: +SKIP
->>> res.singularity_free                                               # doctest: +SKIP
+>>> res = check_trajectory(model, pose={"x": "1/2*cos(t)", "y": "1/2*sin(t)", "z": "1/5"},
+...                        t=(0, "2*pi"), working_mode=(1, 1, 1))
+>>> res.singularity_free
 True
 """
 
@@ -53,7 +54,7 @@ import numba
 import numpy as np
 import sympy
 
-from .codegen import IntervalFunction, enclose_constant
+from .codegen import IntervalFunction, cache_dir, enclose_constant
 from .errors import ModelError
 from .parser import parse_expression
 from .solve import UNIQUE, Problem
@@ -70,6 +71,44 @@ Spurious = namedtuple("Spurious", "lo hi branch within_limits joints")
 # --------------------------------------------------------------------------------------
 # kernels: one set per (model, kind), one per trajectory
 # --------------------------------------------------------------------------------------
+
+class _Lazy:
+    """A generated interval kernel run as Python (its scalar interval operations are the
+    compiled ones) until it has seen ``threshold`` boxes, then compiled: a trajectory makes
+    few, small batches, and compiling a parallel kernel costs 5-30 s. A kernel already in
+    numba's disk cache is used compiled at once. Same results either way."""
+
+    def __init__(self, f, threshold=20000):
+        self.f = f
+        self.exprs = f.exprs
+        self.threshold = threshold
+        self.seen = 0
+        self.compiled = None
+
+    def _use_compiled(self):
+        if self.compiled is None:
+            fn = self.f.fn
+            if not hasattr(fn, "py_func"):              # INTERVALWS_PURE_PYTHON
+                self.compiled = True
+            else:
+                pyc = cache_dir() / "__pycache__"
+                self.compiled = any(pyc.glob(f"{fn.__module__}.*.nbi"))
+        return self.compiled or self.seen > self.threshold
+
+    def __call__(self, lo, hi):
+        lo = np.ascontiguousarray(lo, dtype=np.float64)
+        hi = np.ascontiguousarray(hi, dtype=np.float64)
+        N = lo.shape[1]
+        self.seen += N
+        if self._use_compiled():
+            return self.f(lo, hi)
+        out_lo = np.empty((len(self.exprs), N))
+        out_hi = np.empty((len(self.exprs), N))
+        flag = np.zeros(N, dtype=np.int64)
+        if N:
+            self.f.fn.py_func(lo, hi, out_lo, out_hi, flag)
+        return out_lo, out_hi, flag
+
 
 class _Kinematics:
     """The model side, independent of the trajectory (its kernels are shared by every
@@ -103,6 +142,11 @@ class _Kinematics:
         # the tracked branch may leave the limits (that is reported, not forbidden)
         w = lim_hi - lim_lo
         self.limits = (lim_lo, lim_hi)
+        self.dlimits = None         # joint path: the driven joints have limits too
+        if kind == "joints":
+            jl = model.joint_limits
+            self.dlimits = (np.array([enclose_constant(jl[n][0])[0] for n in model.joint_names]),
+                            np.array([enclose_constant(jl[n][1])[1] for n in model.joint_names]))
         self.problem = Problem(E, self.D, self.U, (lim_lo - 2 * w, lim_hi + 2 * w))
         J = sympy.Matrix(E).jacobian(self.U)
         JD = sympy.Matrix(E).jacobian(self.D)
@@ -120,9 +164,9 @@ class _Kinematics:
             hnum = sympy.Integer(0)
             self.has_derivative = False
         self.diag = [J[i, i] for i in range(self.m)]
-        self.ext_mv = IntervalFunction([detA, detB], self.D + self.U, mean_value=True)
-        self.ext_nat = IntervalFunction([hnum, detJ] + self.diag, self.D + self.U + self.V,
-                                        mean_value=False)
+        self.ext_mv = _Lazy(IntervalFunction([detA, detB], self.D + self.U, mean_value=True))
+        self.ext_nat = _Lazy(IntervalFunction([hnum, detJ] + self.diag,
+                                              self.D + self.U + self.V, mean_value=False))
         self.legs = None
         if kind == "pose" and model.decoupled:
             # equation index of each joint (the diagonal of J is dF_i/dq_i after reordering)
@@ -132,8 +176,9 @@ class _Kinematics:
                 E2 = [E[i] for i in order]
                 J2 = sympy.Matrix(E2).jacobian(self.U)
                 self.diag = [J2[i, i] for i in range(self.m)]
-                self.ext_nat = IntervalFunction([hnum, detJ] + self.diag,
-                                                self.D + self.U + self.V, mean_value=False)
+                self.ext_nat = _Lazy(IntervalFunction([hnum, detJ] + self.diag,
+                                                      self.D + self.U + self.V,
+                                                      mean_value=False))
         self.E = E
 
 
@@ -157,7 +202,7 @@ class _Path:
         self.exprs = list(exprs)
         self.n = len(exprs)
         d = [sympy.diff(e, _T) for e in exprs]
-        self.f = IntervalFunction(self.exprs + d, [_T], mean_value=True)
+        self.f = _Lazy(IntervalFunction(self.exprs + d, [_T], mean_value=True))
 
     def box(self, a, b):
         a = np.atleast_1d(np.asarray(a, float))
@@ -297,7 +342,7 @@ class _Branch:
         a_lo, a_hi, fa = kin.ext_mv(np.vstack([Dlo, klo]), np.vstack([Dhi, khi]))
         n_lo, n_hi, fn = kin.ext_nat(np.vstack([Dlo, klo, Vlo]), np.vstack([Dhi, khi, Vhi]))
         bad = bad | (fa != 0) | (fn != 0)
-        return dict(klo=klo, khi=khi, A=(a_lo[0], a_hi[0]), B=(a_lo[1], a_hi[1]),
+        return dict(klo=klo, khi=khi, Dlo=Dlo, Dhi=Dhi, A=(a_lo[0], a_hi[0]), B=(a_lo[1], a_hi[1]),
                     h=(n_lo[0], n_hi[0]), J=(n_lo[1], n_hi[1]),
                     diag=(n_lo[2:], n_hi[2:]), bad=bad)
 
@@ -493,6 +538,11 @@ def _analyse(br, tol, eps, need_limits=True, need_B=True, max_items=200000):
         # joint limits
         inside = np.all((klo >= lim_lo[:, None]) & (khi <= lim_hi[:, None]), axis=0) & ~bad
         outside = np.any((khi < lim_lo[:, None]) | (klo > lim_hi[:, None]), axis=0)
+        if kin.dlimits is not None:
+            dlo, dhi = kin.dlimits
+            Dlo, Dhi = ev["Dlo"], ev["Dhi"]
+            inside &= np.all((Dlo >= dlo[:, None]) & (Dhi <= dhi[:, None]), axis=0)
+            outside |= np.any((Dhi < dlo[:, None]) | (Dlo > dhi[:, None]), axis=0)
         for i in np.nonzero(nL & outside)[0]:
             res["lim_viol"].append((a[i], b[i]))
         keepL = nL & ~inside & ~outside
@@ -809,12 +859,15 @@ def check_trajectory(model, pose=None, joints=None, t=(0, 1), working_mode=None,
     Examples
     --------
     >>> import intervalws as iw
+    >>> from intervalws.trajectory import check_trajectory
     >>> m = iw.load_model("orthoglide")
-    >>> r = iw.check_trajectory(m, pose={"x": "8/7*sin(t)^3",
+    >>> r = check_trajectory(m, pose={"x": "8/7*sin(t)^3",
     ...     "y": "13/14*cos(t) - 5/14*cos(2*t) - 1/10*cos(3*t) - 1/14*cos(4*t)", "z": "1"},
-    ...     t=("-pi", "pi"), working_mode=(1, 1, 1))                      # doctest: +SKIP
-    >>> [round(lo, 6) for lo, hi in r.singular_times]                     # doctest: +SKIP
+    ...     t=("-pi", "pi"), working_mode=(1, 1, 1))
+    >>> [round(lo, 6) for lo, hi in r.singular_times]
     [0.977817, 1.511913]
+    >>> [(round(s.lo, 6), s.branch, s.within_limits) for s in r.spurious]
+    [(-1.511913, (-1, 1, 1), False), (-0.977817, (-1, 1, 1), False)]
     """
     with _one_thread():
         return _check(model, pose, joints, t, working_mode, start, tol, max_pieces, eps,
