@@ -187,7 +187,7 @@ class SheetGraph:
             np.zeros((0, 2), np.int64)
 
 
-def sheet_graph(paving, by=("detA",), periodic_unknowns=()):
+def sheet_graph(paving, by=("detA",), periodic_unknowns=(), model=None):
     """Graph of the sheets of ``paving`` linked when proved to be one branch.
 
     Parameters
@@ -196,6 +196,9 @@ def sheet_graph(paving, by=("detA",), periodic_unknowns=()):
     by : tuple among ``"detA"``, ``"detB"``, ``"mode"``: signs that must agree on an edge
     periodic_unknowns : names of sheet coordinates (``paving.unknowns``) that are angles:
         enclosures are also compared shifted by +-2 pi
+    model : Model or name, optional. Pairs that the stored enclosures cannot decide are then
+        re-proved on their shared face (Krawczyk over the face and U = C ∩ C'). With None the
+        built-in model named in ``paving.meta`` is used when its parameters match.
 
     Returns
     -------
@@ -232,26 +235,119 @@ def sheet_graph(paving, by=("detA",), periodic_unknowns=()):
     K_lo, K_hi = np.asarray(sh["klo"], float), np.asarray(sh["khi"], float)
     same = (_contained(K_lo[si], K_hi[si], C_lo[sj], C_hi[sj], shifts)
             | _contained(K_lo[sj], K_hi[sj], C_lo[si], C_hi[si], shifts))
-    eq = np.all(keys[si] == keys[sj], axis=1)
-    both = decided[si] & decided[sj]
-    edge = same & eq & both
-    conflict = same & both & ~eq
-    # unknown pairs: not proved same, not proved distinct, signs compatible
-    maybe = ~same & _overlap(K_lo[si], K_hi[si], K_lo[sj], K_hi[sj], shifts)
     compatible = np.all((keys[si] == keys[sj]) | (keys[si] == 0) | (keys[sj] == 0), axis=1)
-    maybe &= compatible
+    # not proved same, not proved distinct (K overlap), signs compatible
+    maybe = ~same & compatible & _overlap(K_lo[si], K_hi[si], K_lo[sj], K_hi[sj], shifts)
+    n_verified = 0
+    problem = _resolve_problem(paving, model) if maybe.any() else None
+    if problem is not None:
+        cand = np.nonzero(maybe)[0]
+        ok = _face_verify(paving, problem, box[si[cand]], box[sj[cand]], C_lo[si[cand]],
+                          C_hi[si[cand]], C_lo[sj[cand]], C_hi[sj[cand]])
+        same[cand[ok]] = True
+        maybe[cand[ok]] = False
+        n_verified = int(ok.sum())
     # a sheet with a proved partner in the other box cannot be another sheet's solution there
     # (distinct sheets of a box hold distinct solutions)
     if maybe.any() and same.any():
         nb = np.int64(max(N, 1))
         has = np.concatenate([si[same] * nb + box[sj[same]], sj[same] * nb + box[si[same]]])
         maybe &= ~np.isin(si * nb + box[sj], has) & ~np.isin(sj * nb + box[si], has)
+    eq = np.all(keys[si] == keys[sj], axis=1)
+    both = decided[si] & decided[sj]
+    edge = same & eq & both
+    conflict = same & both & ~eq
     g = SheetGraph(n=S, by=by, same_i=si[same], same_j=sj[same], edge_i=si[edge],
                    edge_j=sj[edge], ambiguous_i=si[maybe], ambiguous_j=sj[maybe],
                    conflict_i=si[conflict], conflict_j=sj[conflict], box_i=bi, box_j=bj,
                    decided=decided, keys=keys)
     g._sheet_box = box
+    g.verified_on_faces = n_verified
     return g
+
+
+def _resolve_problem(paving, model):
+    """(system, free parameter indices, fixed) of the paving's problem, or None.
+
+    ``model`` may be a Model or a name; with None, the built-in model named in
+    ``paving.meta`` is used when its parameters and unknowns match the paving."""
+    from .maps import dkp_problem, ikp_problem
+    from .model import list_models, load_model
+    import sympy
+    meta = paving.meta or {}
+    kind = meta.get("kind")
+    if kind not in ("workspace", "joint space"):
+        return None
+    try:
+        if model is None:
+            name = meta.get("model")
+            if name not in list_models():
+                return None
+            model = load_model(name)
+            params = {k: str(v) for k, v in model.parameters.items()}
+            if params != dict(meta.get("parameters", {})):
+                return None
+        elif isinstance(model, str):
+            model = load_model(model)
+        slice_ = {k: sympy.sympify(v) for k, v in dict(meta.get("slice", {})).items()}
+        res = (ikp_problem if kind == "workspace" else dkp_problem)(model, slice_ or None)
+    except Exception:  # a model that does not fit this paving: no face verification
+        return None
+    system, fixed = res[0], (res[3] if len(res) > 3 else {})
+    if [str(u) for u in system.unknowns] != list(paving.unknowns):
+        return None
+    free = [i for i in range(len(system.params)) if i not in fixed]
+    if [str(system.params[i]) for i in free] != list(paving.variables):
+        return None
+    return system, np.array(free, np.int64), fixed
+
+
+def _face_verify(paving, problem, a, b, c1lo, c1hi, c2lo, c2hi):
+    """Prove sheet pairs of adjacent boxes ``a``, ``b`` to be one branch on their shared face:
+    Krawczyk with the parameters over the face and the unknowns over U = C_1 ∩ C_2 proves a
+    unique solution in U for every face point; it is the solution of C_1 (U ⊂ C_1, which
+    holds one) and of C_2. Returns a bool mask."""
+    from .solve import UNIQUE
+    system, free, fixed = problem
+    flo = np.maximum(paving.lower[a], paving.lower[b])
+    fhi = np.minimum(paving.upper[a], paving.upper[b])
+    seam = flo > fhi          # glued across a periodic coordinate: use box a's extent there
+    flo = np.where(seam, paving.lower[a], flo)
+    fhi = np.where(seam, paving.upper[a], fhi)
+    K = a.size
+    if K == 0:
+        return np.zeros(0, bool)
+    dp = len(system.params)
+    plo = np.empty((dp, K))
+    phi = np.empty((dp, K))
+    plo[free] = flo.T
+    phi[free] = fhi.T
+    for i, (lo_, hi_) in fixed.items():
+        plo[i] = lo_
+        phi[i] = hi_
+    ilo = np.maximum(c1lo, c2lo)
+    ihi = np.minimum(c1hi, c2hi)
+    good = np.ones(K, bool)
+    for pb, ix in system.blocks:
+        col = lambda v: np.ascontiguousarray(v[:, ix].T)
+        ok_b = np.zeros(K, bool)
+        # (1) U = C_1 ∩ C_2 holds exactly one solution: the one of C_1 and of C_2
+        nonempty = np.all(ilo[:, ix] < ihi[:, ix], axis=1)
+        w = np.nonzero(nonempty)[0]
+        if w.size:
+            st, _, _ = pb.test(plo[:, w], phi[:, w], col(ilo[w]), col(ihi[w]))
+            ok_b[w] = st == UNIQUE
+        # (2) the root of C_1 over the face lies in C_2 (and the other way round)
+        for (alo, ahi), (blo, bhi) in (((c1lo, c1hi), (c2lo, c2hi)),
+                                       ((c2lo, c2hi), (c1lo, c1hi))):
+            w = np.nonzero(~ok_b)[0]
+            if w.size == 0:
+                break
+            st, klo, khi = pb.test(plo[:, w], phi[:, w], col(alo[w]), col(ahi[w]))
+            inside = np.all((klo >= col(blo[w])) & (khi <= col(bhi[w])), axis=0)
+            ok_b[w] = (st == UNIQUE) & inside
+        good &= ok_b
+    return good
 
 
 # ---------------------------------------------------------------------------------------------
@@ -316,13 +412,14 @@ class AspectList(list):
                      group=a.group) for a in self]
 
 
-def aspect_labels(paving, by=("detA",), graph=None, periodic_unknowns=()):
+def aspect_labels(paving, by=("detA",), graph=None, periodic_unknowns=(), model=None):
     """Aspect label of every sheet (rows of ``paving.sheets``), -1 for sheets with an
     undecided sign. Labels follow the order of :func:`aspects`."""
-    return aspects(paving, by=by, graph=graph, periodic_unknowns=periodic_unknowns).labels
+    return aspects(paving, by=by, graph=graph, periodic_unknowns=periodic_unknowns,
+                   model=model).labels
 
 
-def aspects(paving, by=("detA",), graph=None, periodic_unknowns=()):
+def aspects(paving, by=("detA",), graph=None, periodic_unknowns=(), model=None):
     """Aspects (``by=("detA",)``) or generalized aspects (``by=("detA", "mode")`` or
     ``("detA", "detB")``) of a paving with sheets.
 
@@ -331,7 +428,9 @@ def aspects(paving, by=("detA",), graph=None, periodic_unknowns=()):
     paving : Paving made with ``signs=["detA"]`` (or ``signs=True`` for working modes)
     by : signs that are constant on a component
     graph : a :func:`sheet_graph` of this paving (computed when None)
-    periodic_unknowns : see :func:`sheet_graph`
+    periodic_unknowns, model : see :func:`sheet_graph` (pass the model for pavings of
+        modified models: the face re-proofs then join branches whose stored enclosures are
+        too wide to decide)
 
     Returns
     -------
@@ -346,7 +445,7 @@ def aspects(paving, by=("detA",), graph=None, periodic_unknowns=()):
     [(1, 1, 1), (-1, -1, -1)]
     """
     by = _check_by(paving, by)
-    g = graph if graph is not None else sheet_graph(paving, by, periodic_unknowns)
+    g = graph if graph is not None else sheet_graph(paving, by, periodic_unknowns, model)
     if tuple(g.by) != by:
         raise ValueError(f"graph was built with by={g.by}, not {by}")
     S = g.n

@@ -134,3 +134,102 @@ def test_basic_regions_and_uniqueness_bound_synthetic():
 # ---------------------------------------------------------------------------------------------
 # robots
 # ---------------------------------------------------------------------------------------------
+
+def _rpr3(design, B, centre=(0, 0)):
+    """A 3-RPR without joint limits, pose box |x - cx|, |y - cy| <= B, alpha in [-pi, pi].
+
+    The joints are the squared leg lengths s_i = rho_i^2 in [0, 2500] (far beyond any pose
+    of the box): the IKP is then linear in s_i and certified everywhere, also where a leg is
+    short (with rho_i as unknown, Krawczyk fails on coarse boxes near rho_i = 0 and leaves
+    those boxes undecided). A = dF/dX is the same, so det A and the aspects are those of the
+    robot. The designs are scaled so that the triangles have unit size: the workspace is
+    paved with comparable resolution in x, y and alpha (eps is isotropic); aspects do not
+    change under scaling."""
+    m = iw.load_model("3rpr")
+    d = dict(m._raw)
+    P = dict(d["parameters"])
+    if design == "default":   # the default cuspidal design / 16
+        d["name"] = "3rpr_free_default"
+        P.update(A2x="1591/1600", A3x=0, A3y="10/16", d1="1704/1600", d2="1654/1600",
+                 d3="2084/1600")
+    else:                      # base (0,0), (1,0), (3/10, 4/5); platform = base / 2
+        d["name"] = "3rpr_free_similar"
+        P.update(A2x=1, A3x="3/10", A3y="4/5", d1="1/2", d2="sqrt(113)/20",
+                 d3="sqrt(73)/20")
+    d["parameters"] = P
+    d["joints"] = ["s1", "s2", "s3"]
+    d["equations"] = [e.replace(f"rho{i + 1}^2", f"s{i + 1}")
+                      for i, e in enumerate(d["equations"])]
+    d["joint_limits"] = {k: [0, 2500] for k in ("s1", "s2", "s3")}
+    cx, cy = centre
+    d["bounds"] = {"x": [f"{cx} - {B}", f"{cx} + {B}"], "y": [f"{cy} - {B}", f"{cy} + {B}"],
+                   "alpha": ["-pi", "pi"]}
+    return Model(d)
+
+
+def _large(A, frac=0.01):
+    tot = sum(a.volume for a in A)
+    return [a for a in A if a.volume > frac * tot]
+
+
+def _small_ones_explained(A, ws, frac=0.01):
+    """Components below ``frac`` of the aspect volume are pieces cut off by the paved box
+    (their bounding box reaches a face |x| = B or |y| = B) or flagged as possibly connected."""
+    tot = sum(a.volume for a in A)
+    for a in A:
+        if a.volume > frac * tot:
+            continue
+        at_face = (np.any(np.isclose(a.bbox[0][:2], ws.box_lo[:2]))
+                   or np.any(np.isclose(a.bbox[1][:2], ws.box_hi[:2])))
+        assert at_face or a.may_connect_through_undecided, a
+
+
+@pytest.mark.parametrize("B", ["5/2", "7/2"])
+def test_3rpr_default_two_aspects(B):
+    """Default (cuspidal) design /16, no joint limits; pose box |x|, |y| <= B (2.5 and 3.5),
+    alpha in [-pi, pi]; eps = 0.5. Source 000: 2 aspects. Box-boundary check: both box
+    sizes give the same two large components (one per det A sign, > 95 % of the certified
+    aspect volume, each spanning the box in x and y and most of the alpha circle); any small
+    one touches the box faces (cut off by the box) or is flagged as possibly connected.
+    Measured: exactly 2 components for both sizes."""
+    model = _rpr3("default", B)
+    ws = iw.map_workspace(model, eps=0.5, signs=["detA"])
+    A = aspects(ws, model=model)
+    big = _large(A)
+    assert sorted(a.sign for a in big) == [-1, 1]
+    assert sum(a.volume for a in big) > 0.95 * sum(a.volume for a in A)
+    _small_ones_explained(A, ws)
+    assert A.graph.conflict_i.size == 0
+    # each large aspect spans the whole alpha circle and most of the box in x and y
+    for a in big:
+        assert np.all(a.bbox[1] - a.bbox[0] > 0.45 * (ws.box_hi - ws.box_lo))
+        assert np.all(a.bbox[1][:2] - a.bbox[0][:2] > 0.99 * (ws.box_hi - ws.box_lo)[:2])
+
+
+@pytest.mark.parametrize("B", ["2", "5/2"])
+def test_3rpr_similar_triangles_four_aspects(B):
+    """Platform = base / 2 (directly similar), no joint limits; pose box |x - 3/4|,
+    |y - 1/2| <= B (2 and 2.5), alpha in [-pi, pi]; eps = 0.3. Source 000: 4 aspects.
+    det A vanishes on the planes alpha = 0 and alpha = pi (homothetic triangles: the leg
+    lines meet at the centre of homothety), which cut the pose space into two slabs; each
+    holds a large aspect of one sign and a bounded tube of the other sign near the base
+    (|x - 0.7| < 1, |y - 0.4| < 0.9). Box-boundary check: the two tubes lie well inside
+    both boxes, and both sizes give the same 4 components, one per (sign, slab)."""
+    model = _rpr3("similar", B, centre=("3/4", "1/2"))
+    ws = iw.map_workspace(model, eps=0.3, signs=["detA"])
+    A = aspects(ws, model=model)
+    big = _large(A, frac=0.002)
+    assert len(big) == 4
+    assert A.graph.conflict_i.size == 0
+    _small_ones_explained(A, ws, frac=0.002)
+    slabs = set()
+    for a in big:
+        lo_a, hi_a = a.bbox[0][2], a.bbox[1][2]
+        assert hi_a < 0 or lo_a > 0           # each aspect lies in one slab
+        slabs.add((a.sign, int(np.sign(hi_a))))
+    assert slabs == {(1, 1), (1, -1), (-1, 1), (-1, -1)}
+    # the minority tubes are bounded and away from the box faces
+    for a in big:
+        if a.volume < 0.1 * max(b.volume for b in big):
+            assert np.all(a.bbox[0][:2] > ws.box_lo[:2] + 0.5)
+            assert np.all(a.bbox[1][:2] < ws.box_hi[:2] - 0.5)
