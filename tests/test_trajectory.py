@@ -260,3 +260,16 @@ def test_bad_options(model):
         check_trajectory(model, pose=p, t=(0, 1), start={"rho1": 1, "rho2": 1, "rho3": 1})
     with pytest.raises(ValueError, match="unknown name"):
         check_trajectory(model, pose=p, t=(0, 1), start={"q": 1, "rho2": 1, "rho3": 1})
+
+
+def test_joint_limit_crossing(model):
+    """rho1 = x + sqrt(4 - y^2 - z^2) crosses 0 at t* = 10 (sqrt(7/2) - 9/5)."""
+    res = check_trajectory(model, pose={"x": "-9/5 - t/10", "y": "1/2", "z": "1/2"},
+                           t=(0, 1), working_mode=(1, 1, 1), spurious=False)
+    ts = float(10 * (mpmath.sqrt(mpmath.mpf(7) / 2) - mpmath.mpf(9) / 5))
+    assert res.within_limits is False
+    assert res.singular_times == [] and res.clusters == []
+    assert res.singularity_free is None        # limits not ok: never "free"
+    [(lo, hi)] = res.joint_limit_violations
+    assert lo <= ts and hi == 1.0 and ts - lo < 1e-8
+    assert "limits violated" in repr(res)
