@@ -233,3 +233,90 @@ def test_3rpr_similar_triangles_four_aspects(B):
         if a.volume < 0.1 * max(b.volume for b in big):
             assert np.all(a.bbox[0][:2] > ws.box_lo[:2] + 0.5)
             assert np.all(a.bbox[1][:2] < ws.box_hi[:2] - 0.5)
+
+
+def _orthoglide_detA(P, branch, L=2.0):
+    """(rho, det A) at poses P (n, 3) on the IKP branch rho_i = x_i + b_i sqrt(L^2 - ...),
+    det A of A = dF/dX written out by hand (numpy; mpmath where |det A| is tiny)."""
+    import mpmath
+    x, y, z = P.T
+    other = np.stack([y * y + z * z, x * x + z * z, x * x + y * y], axis=1)
+    arg = L * L - other
+    assert np.all(arg >= 0)
+    rho = P + np.asarray(branch) * np.sqrt(arg)
+    M = np.empty((P.shape[0], 3, 3))
+    M[:, 0] = np.stack([x - rho[:, 0], y, z], axis=1)
+    M[:, 1] = np.stack([x, y - rho[:, 1], z], axis=1)
+    M[:, 2] = np.stack([x, y, z - rho[:, 2]], axis=1)
+    det = 8 * np.linalg.det(M)
+    for k in np.nonzero(np.abs(det) < 1e-9)[0]:
+        mpmath.mp.dps = 50
+        p = [mpmath.mpf(float(v)) for v in P[k]]
+        r = [p[i] + branch[i] * mpmath.sqrt(L * L - sum(p[j] ** 2 for j in range(3) if j != i))
+             for i in range(3)]
+        det[k] = float(8 * mpmath.det(mpmath.matrix(
+            [[p[0] - r[0], p[1], p[2]], [p[0], p[1] - r[1], p[2]], [p[0], p[1], p[2] - r[2]]])))
+    return rho, det
+
+
+def _grid_in_boxes(ws, boxes, n=4):
+    t = np.linspace(0.0, 1.0, n)
+    g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+    lo, hi = ws.lower[boxes], ws.upper[boxes]
+    return (lo[:, None, :] + g[None] * (hi - lo)[:, None, :]).reshape(-1, 3)
+
+
+def _check_ppp_aspects(ws, A):
+    """Every grid point of every box of a (+,+,+) aspect has the aspect's det A sign on the
+    branch rho_i = x_i + sqrt(L^2 - ...), and that branch is within the joint limits."""
+    checked = 0
+    for a in A:
+        if a.mode != (1, 1, 1):
+            continue
+        P = _grid_in_boxes(ws, a.boxes)
+        rho, det = _orthoglide_detA(P, (1, 1, 1))
+        assert np.all((rho >= -1e-12) & (rho <= 4 + 1e-12))
+        assert np.all(np.sign(det) == a.sign), a
+        checked += P.shape[0]
+    return checked
+
+
+def test_orthoglide_working_modes_corner():
+    """Orthoglide (L = 2, rho_i in [0, 4]); pose box [6/5, 9/5] x [1, 8/5]^2, a corner of the
+    workspace where all 8 working modes exist (leg i has two branches in the limits where
+    |X| >= L and the other two coordinates keep the square root real); eps = 0.05,
+    signs=True. Every mode is reported as a generalized aspect, and the (+,+,+) ones pass the
+    dense-grid det A check. The box boundary cuts these aspects (the modes continue outside
+    it): the test claims the modes and signs, not the number of components."""
+    m = iw.load_model("orthoglide")
+    d = dict(m._raw)
+    d["name"] = "orthoglide_corner"
+    d["bounds"] = {"x": ["6/5", "9/5"], "y": [1, "8/5"], "z": [1, "8/5"]}
+    model = Model(d)
+    ws = iw.map_workspace(model, eps=0.05, signs=True)
+    A = aspects(ws, by=("detA", "mode"), model=model)
+    modes = {a.mode for a in A}
+    assert modes == {(i, j, k) for i in (1, -1) for j in (1, -1) for k in (1, -1)}
+    assert A.graph.conflict_i.size == 0
+    # 8 solutions, one per working mode, over the boxes with a certified count of 8
+    eight = np.nonzero(ws.count == 8)[0]
+    assert eight.size
+    box = ws.sheets["box"]
+    for b in eight[:50]:
+        assert len({tuple(v) for v in ws.sheets["mode"][box == b]}) == 8
+    assert _check_ppp_aspects(ws, A) > 1000
+
+
+def test_orthoglide_workspace_ppp():
+    """Orthoglide, the whole pose box [-2, 2]^3, eps = 0.35, signs=True: the working mode
+    (+,+,+) carries the certified part (the other modes live in thin corner slivers, see
+    the corner test); its aspects pass the dense-grid det A check."""
+    ws = iw.map_workspace("orthoglide", eps=0.35, signs=True)
+    A = aspects(ws, by=("detA", "mode"))
+    ppp = [a for a in A if a.mode == (1, 1, 1)]
+    assert ppp and max(a.volume for a in ppp) > 1.0
+    assert _check_ppp_aspects(ws, A) > 1000
+    # generalized aspects never mix working modes or signs
+    for a in A:
+        assert np.all(ws.sheets["detA"][a.sheets] == a.sign)
+        assert np.all(ws.sheets["mode"][a.sheets] == np.array(a.mode))
