@@ -83,42 +83,54 @@ def _extras(model, subs):
     return ex
 
 
+def _fixed(params, subs):
+    """Slice values as fixed parameters: index -> float enclosure of the exact value."""
+    from .codegen import enclose_constant
+    return {params.index(s): enclose_constant(v) for s, v in subs.items()}
+
+
 def ikp_problem(model, slice_=None):
-    """The inverse kinematic problem: pose coordinates paved, joints (+ passive) unknown."""
+    """The inverse kinematic problem: pose coordinates paved, joints (+ passive) unknown.
+
+    Returns (system, (box_lo, box_hi) of the free coordinates, slice substitutions, fixed)."""
     model = _as_model(model)
     if model.constraints:
         raise ValueError(f"{model.name} has pose constraints {list(model.constraints)}: its "
                          f"pose coordinates are not independent, so its workspace cannot be "
                          f"paved as a box; map its joint space instead")
     subs = _slice_subs(model, slice_, model.pose, "pose coordinate")
-    params = [p for p in model.pose if p not in subs]
+    params = list(model.pose)
     unknowns = list(model.joints) + list(model.passive)
     table = dict(model.joint_limits)
     table.update(model.bounds)
     dom = _float_bounds([table[str(u)] for u in unknowns])
-    eqs = [e.xreplace(subs) for e in model.equations]
-    key = ("ikp", model.name, tuple(map(str, eqs)), tuple(map(str, params)))
+    eqs = list(model.equations)
+    key = ("ikp", model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
+           tuple(map(str, dom[1])))
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, subs))
+        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}))
     pb = _PROBLEMS[key]
-    box = _float_bounds([model.bounds[str(p)] for p in params])
-    return pb, box, subs
+    free = [p for p in params if p not in subs]
+    box = _float_bounds([model.bounds[str(p)] for p in free])
+    return pb, box, subs, _fixed(params, subs)
 
 
 def dkp_problem(model, slice_=None):
     """The direct kinematic problem: joints paved, pose (+ passive) unknown."""
     model = _as_model(model)
     subs = _slice_subs(model, slice_, model.joints, "joint")
-    params = [q for q in model.joints if q not in subs]
+    params = list(model.joints)
     unknowns = list(model.pose) + list(model.passive)
     dom = _float_bounds([model.bounds[str(u)] for u in unknowns])
-    eqs = [e.xreplace(subs) for e in list(model.equations) + list(model.constraints)]
-    key = ("dkp", model.name, tuple(map(str, eqs)), tuple(map(str, params)))
+    eqs = list(model.equations) + list(model.constraints)
+    key = ("dkp", model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
+           tuple(map(str, dom[1])))
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, subs))
+        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}))
     pb = _PROBLEMS[key]
-    box = _float_bounds([model.joint_limits[str(q)] for q in params])
-    return pb, box, subs
+    free = [q for q in params if q not in subs]
+    box = _float_bounds([model.joint_limits[str(q)] for q in free])
+    return pb, box, subs, _fixed(params, subs)
 
 
 def _check_slice_in_bounds(model, subs, table):
@@ -172,9 +184,9 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
     """
     model = _as_model(model)
     eps = _check_eps(eps)
-    pb, (lo, hi), subs = ikp_problem(model, slice)
+    pb, (lo, hi), subs, fixed = ikp_problem(model, slice)
     _check_slice_in_bounds(model, subs, model.bounds)
-    return pave(pb, lo, hi, eps, decide=_decide(signs),
+    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed,
                 periodic=[str(p) for p in pb.params if str(p) in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
                 meta=_meta(model, "workspace", subs, eps, "joint limits"))
@@ -189,9 +201,9 @@ def map_joint_space(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
     """
     model = _as_model(model)
     eps = _check_eps(eps)
-    pb, (lo, hi), subs = dkp_problem(model, slice)
+    pb, (lo, hi), subs, fixed = dkp_problem(model, slice)
     _check_slice_in_bounds(model, subs, model.joint_limits)
-    return pave(pb, lo, hi, eps, decide=_decide(signs),
+    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed,
                 periodic=[str(p) for p in pb.params if str(p) in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
                 meta=_meta(model, "joint space", subs, eps, "pose box"))

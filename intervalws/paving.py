@@ -257,8 +257,15 @@ class _Run:
     """Mutable state of a paving run (frontier + accumulated leaves), resumable."""
 
     def __init__(self, problem, box_lo, box_hi, eps, decide, inner_rel, chunk, periodic,
-                 variables, meta):
+                 variables, meta, fixed=None):
         self.problem = problem
+        # parameters held fixed (slices): index -> (lo, hi) enclosure of the value
+        self.fixed = dict(fixed or {})
+        dp = len(problem.params)
+        self.free_idx = np.array([i for i in range(dp) if i not in self.fixed], dtype=np.int64)
+        self.fixed_idx = np.array(sorted(self.fixed), dtype=np.int64)
+        self.fixed_lo = np.array([self.fixed[i][0] for i in sorted(self.fixed)], dtype=float)
+        self.fixed_hi = np.array([self.fixed[i][1] for i in sorted(self.fixed)], dtype=float)
         self.box_lo = np.asarray(box_lo, float)
         self.box_hi = np.asarray(box_hi, float)
         w = self.box_hi - self.box_lo
@@ -298,7 +305,14 @@ class _Run:
         pb = self.problem
         lo, hi = self.bounds(depth, index)
         B = lo.shape[0]
-        plo, phi = lo.T.copy(), hi.T.copy()
+        dp = len(pb.params)
+        plo = np.empty((dp, B))
+        phi = np.empty((dp, B))
+        plo[self.free_idx] = lo.T
+        phi[self.free_idx] = hi.T
+        if self.fixed_idx.size:
+            plo[self.fixed_idx] = self.fixed_lo[:, None]
+            phi[self.fixed_idx] = self.fixed_hi[:, None]
         fw = self.frame_hi - self.frame_lo
         rel = np.max((hi - lo) / fw, axis=1)
         final = np.all(hi - lo <= self.eps, axis=1)
@@ -407,7 +421,8 @@ class _Run:
                 if nd:
                     self.f_depth = np.concatenate(nd)
                     self.f_index = np.concatenate(ni)
-                    self.f_state = [SolveState.concat([c[g] for c in ns])
+                    sizes = [c.shape[0] for c in nd]
+                    self.f_state = [SolveState.concat([c[g] for c in ns], sizes)
                                     for g in range(len(self.problem.blocks))]
                 else:
                     self.f_depth = np.zeros((0, d), np.int64)
@@ -476,13 +491,14 @@ def _pick_mode(signs, rows):
 
 def pave(problem, box_lo, box_hi, eps, decide=("count",), variables=None, periodic=(),
          max_boxes=None, time_limit=None, progress=False, inner_rel=2.0, chunk=20000,
-         meta=None):
+         meta=None, fixed=None):
     """Pave the box of the problem's parameters; see :func:`intervalws.map_workspace`."""
     box_lo = np.asarray(box_lo, float)
     box_hi = np.asarray(box_hi, float)
-    variables = variables or [str(p) for p in problem.params]
+    fixed = dict(fixed or {})
+    variables = variables or [str(p) for i, p in enumerate(problem.params) if i not in fixed]
     run = _Run(problem, box_lo, box_hi, eps, decide, inner_rel, chunk, periodic, variables,
-               meta or {})
+               meta or {}, fixed=fixed)
     return run.run(max_boxes=max_boxes, time_limit=time_limit, progress=progress)
 
 

@@ -31,7 +31,7 @@ from ._numba import kernel, njit, prange
 from .codegen import FloatFunction, IntervalFunction
 from .interval import i_add, i_mid, i_mul, i_sub
 
-__all__ = ["Problem", "System", "SolveState", "krawczyk", "advance", "product_sheets"]
+__all__ = ["Kernels", "Problem", "System", "SolveState", "krawczyk", "advance", "product_sheets"]
 
 NO_ROOT, UNIQUE, UNKNOWN = 0, 1, 2
 
@@ -75,6 +75,49 @@ def _inverse(a, out):
                 return False
             out[i, j] = v
     return True
+
+
+@kernel
+def solve_small(a, b, x, ok):
+    """Batched dense solves a[:, k] x[:, k] = b[:, k] (a row-major (m*m, K)); ok[k] False
+    when singular or not finite."""
+    m = b.shape[0]
+    for k in prange(b.shape[1]):
+        w = np.empty((m, m + 1))
+        for i in range(m):
+            for j in range(m):
+                w[i, j] = a[i * m + j, k]
+            w[i, m] = b[i, k]
+        good = True
+        for col in range(m):
+            piv = col
+            best = abs(w[col, col])
+            for r in range(col + 1, m):
+                if abs(w[r, col]) > best:
+                    best = abs(w[r, col])
+                    piv = r
+            if not (best > 1e-300):
+                good = False
+                break
+            if piv != col:
+                for j in range(m + 1):
+                    t = w[col, j]
+                    w[col, j] = w[piv, j]
+                    w[piv, j] = t
+            for r in range(col + 1, m):
+                f = w[r, col] / w[col, col]
+                if f != 0.0:
+                    for j in range(col, m + 1):
+                        w[r, j] -= f * w[col, j]
+        if good:
+            for i in range(m - 1, -1, -1):
+                acc = w[i, m]
+                for j in range(i + 1, m):
+                    acc -= w[i, j] * x[j, k]
+                x[i, k] = acc / w[i, i]
+                if x[i, k] != x[i, k] or abs(x[i, k]) == np.inf:
+                    good = False
+        ok[k] = good
 
 
 @kernel
@@ -142,6 +185,22 @@ def _mid(lo, hi):
     return np.clip(c, lo, hi)
 
 
+class Kernels:
+    """The generated kernels of a system: G (natural ∩ mean value), dG/dU (natural) and a
+    float evaluator of (G, dG/dU, dG/dP) at points. Variables: params then unknowns."""
+
+    def __init__(self, equations, params, unknowns):
+        V = list(params) + list(unknowns)
+        M = sympy.Matrix(equations)
+        ju = M.jacobian(list(unknowns))
+        jp = M.jacobian(list(params))
+        self.m_eq = len(equations)
+        self.m_un = len(unknowns)
+        self.G = IntervalFunction(list(equations), V, mean_value=True)
+        self.JU = IntervalFunction(list(ju), V, mean_value=False)
+        self.point = FloatFunction(list(equations) + list(ju) + list(jp), V)
+
+
 class Problem:
     """A square system ``G(P, U) = 0`` with its generated kernels.
 
@@ -154,7 +213,8 @@ class Problem:
     extras : dict name -> list of sympy expressions evaluated on sheets (e.g. det A, det B)
     """
 
-    def __init__(self, equations, params, unknowns, domain, extras=None, periodic=()):
+    def __init__(self, equations, params, unknowns, domain, extras=None, periodic=(),
+                 kernels=None, rows=None, cols=None, fill=None):
         self.equations = [sympy.sympify(e) for e in equations]
         self.params = list(params)
         self.unknowns = list(unknowns)
@@ -165,15 +225,47 @@ class Problem:
         self.dp = len(self.params)
         self.domain_lo = np.asarray(domain[0], dtype=float)
         self.domain_hi = np.asarray(domain[1], dtype=float)
+        # the kernels may belong to a larger system of which this problem is a block:
+        # its equations are rows ``rows`` and its unknowns columns ``cols`` of that system,
+        # the other unknowns being held at ``fill`` (the block's equations do not use them)
+        self.kernels = kernels if kernels is not None else Kernels(self.equations,
+                                                                   self.params,
+                                                                   self.unknowns)
+        self.rows = np.arange(m) if rows is None else np.asarray(rows, dtype=np.int64)
+        self.cols = np.arange(m) if cols is None else np.asarray(cols, dtype=np.int64)
+        self.fill = np.zeros(0) if fill is None else np.asarray(fill, dtype=float)
+        mu = self.kernels.m_un
+        self._ju_rows = (self.rows[:, None] * mu + self.cols[None, :]).ravel()
+        self._jp_rows = (self.rows[:, None] * self.dp + np.arange(self.dp)[None, :]).ravel()
         V = self.params + self.unknowns
-        ju = sympy.Matrix(self.equations).jacobian(self.unknowns)
-        jp = sympy.Matrix(self.equations).jacobian(self.params)
-        self.G = IntervalFunction(self.equations, V, mean_value=True)
-        self.JU = IntervalFunction(list(ju), V, mean_value=False)
-        self.point = FloatFunction(self.equations + list(ju) + list(jp), V)
         self.extras = {}
         for name, exprs in (extras or {}).items():
             self.extras[name] = IntervalFunction(list(exprs), V, mean_value=True)
+
+    def _full(self, p, u):
+        if self.kernels.m_un == self.m:
+            return np.vstack([p, u])
+        x = np.empty((self.dp + self.kernels.m_un, u.shape[1]))
+        x[:self.dp] = p
+        x[self.dp:] = self.fill[:, None]
+        x[self.dp + self.cols] = u
+        return x
+
+    def G(self, plo, phi, ulo, uhi):
+        lo, hi, fl = self.kernels.G(self._full(plo, ulo), self._full(phi, uhi))
+        return lo[self.rows], hi[self.rows], fl
+
+    def JU(self, plo, phi, ulo, uhi):
+        lo, hi, fl = self.kernels.JU(self._full(plo, ulo), self._full(phi, uhi))
+        return lo[self._ju_rows], hi[self._ju_rows], fl
+
+    def point(self, p, u):
+        k = self.kernels
+        out = k.point(self._full(p, u))
+        f = out[self.rows]
+        ju = out[k.m_eq + self._ju_rows]
+        jp = out[k.m_eq + k.m_eq * k.m_un + self._jp_rows]
+        return f, ju, jp
 
     # -- batched tests ----------------------------------------------------------------------
     def test(self, plo, phi, ulo, uhi):
@@ -182,7 +274,7 @@ class Problem:
         status = np.full(K, UNKNOWN, dtype=np.int64)
         if K == 0:
             return status, ulo.copy(), uhi.copy()
-        glo, ghi, gflag = self.G(np.vstack([plo, ulo]), np.vstack([phi, uhi]))
+        glo, ghi, gflag = self.G(plo, phi, ulo, uhi)
         excl = np.any((glo > 0) | (ghi < 0), axis=0) | (gflag == 2)
         klo, khi = ulo.copy(), uhi.copy()
         idx = np.nonzero(~excl & (gflag == 0))[0]
@@ -190,8 +282,8 @@ class Problem:
         if idx.size:
             pl, ph, ul, uh = plo[:, idx], phi[:, idx], ulo[:, idx], uhi[:, idx]
             c = _mid(ul, uh)
-            flo, fhi, fflag = self.G(np.vstack([pl, c]), np.vstack([ph, c]))
-            jlo, jhi, jflag = self.JU(np.vstack([pl, ul]), np.vstack([ph, uh]))
+            flo, fhi, fflag = self.G(pl, ph, c, c)
+            jlo, jhi, jflag = self.JU(pl, ph, ul, uh)
             kl, kh = np.empty_like(ul), np.empty_like(uh)
             st = np.empty(idx.size, dtype=np.int64)
             krawczyk(ul, uh, c, flo, fhi, jlo, jhi, kl, kh, st)
@@ -201,7 +293,7 @@ class Problem:
             khi[:, idx] = kh
         return status, klo, khi
 
-    def newton(self, p, x0, iters=12):
+    def newton(self, p, x0, iters=10):
         """Float Newton for G(p, .) = 0 from x0; p (dp, K), x0 (m, K). Returns (x, ok, S)
         with S = |dU/dP| estimate (K, m, dp) at the result."""
         m, dp = self.m, self.dp
@@ -212,34 +304,31 @@ class Problem:
         if K == 0:
             return x, ok, S
         scale = 1.0 + np.abs(self.domain_hi - self.domain_lo)[:, None]
+        live = np.ones(K, dtype=bool)
         for it in range(iters):
-            out = self.point(np.vstack([p, x]))
-            g = out[:m].T
-            ju = out[m:m + m * m].T.reshape(K, m, m)
-            with np.errstate(all="ignore"):
-                det = np.linalg.det(ju)
-                fine = np.isfinite(det) & (np.abs(det) > 1e-300) & np.all(np.isfinite(g), axis=1)
-                step = np.full_like(x, np.nan)
-                if fine.any():
-                    step[:, fine] = np.linalg.solve(ju[fine], g[fine][..., None])[..., 0].T
-            x = x - step
-            small = np.all(np.abs(step) <= 1e-13 * scale, axis=0)
-            ok = small & np.all(np.isfinite(x), axis=0)
-            if it >= 3 and np.all(ok | ~np.all(np.isfinite(x), axis=0)):
+            idx = np.nonzero(live)[0]
+            if idx.size == 0:
                 break
-        out = self.point(np.vstack([p, x]))
-        ju = out[m:m + m * m].T.reshape(K, m, m)
-        jp = out[m + m * m:].T.reshape(K, m, dp)
-        good = ok.copy()
+            g, ju, _ = self.point(p[:, idx], x[:, idx])
+            step = np.empty((m, idx.size))
+            fine = np.empty(idx.size, dtype=np.bool_)
+            solve_small(np.ascontiguousarray(ju), np.ascontiguousarray(g), step, fine)
+            xi = x[:, idx] - np.where(fine, step, np.nan)
+            x[:, idx] = xi
+            small = fine & np.all(np.abs(step) <= 1e-13 * scale, axis=0)
+            ok[idx] = small
+            live[idx] = fine & ~small
         idx = np.nonzero(ok)[0]
+        good = ok.copy()
         if idx.size:
-            with np.errstate(all="ignore"):
-                det = np.linalg.det(ju[idx])
-                fine = np.isfinite(det) & (np.abs(det) > 1e-300)
-                idx2 = idx[fine]
+            _, ju, jp = self.point(p[:, idx], x[:, idx])
+            sol = np.empty((m, idx.size))
+            for j in range(dp):
+                fine = np.empty(idx.size, dtype=np.bool_)
+                solve_small(np.ascontiguousarray(ju), np.ascontiguousarray(jp[j::dp]), sol,
+                            fine)
+                S[idx, :, j] = np.abs(sol.T)
                 good[idx[~fine]] = False
-                if idx2.size:
-                    S[idx2] = np.abs(np.linalg.solve(ju[idx2], jp[idx2]))
         inside = np.all((x >= self.domain_lo[:, None]) & (x <= self.domain_hi[:, None]), axis=0)
         return x, good & inside & np.all(np.isfinite(S.reshape(K, -1)), axis=1), S
 
@@ -311,12 +400,16 @@ class SolveState:
         return ns, npd
 
     @staticmethod
-    def concat(states):
+    def concat(states, sizes):
+        """Concatenate the states of consecutive batches of ``sizes`` parameter boxes each
+        (owners are renumbered by the batch offsets)."""
         m = states[0].m
+        offs = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
         cat = lambda name, axis: np.concatenate([getattr(s, name) for s in states], axis=axis)
-        return SolveState(m, cat("pend_owner", 0), cat("pend_lo", 1), cat("pend_hi", 1),
-                          cat("sh_owner", 0), cat("sh_lo", 1), cat("sh_hi", 1),
-                          cat("sh_klo", 1), cat("sh_khi", 1))
+        po = np.concatenate([s.pend_owner + o for s, o in zip(states, offs)])
+        so = np.concatenate([s.sh_owner + o for s, o in zip(states, offs)])
+        return SolveState(m, po, cat("pend_lo", 1), cat("pend_hi", 1), so, cat("sh_lo", 1),
+                          cat("sh_hi", 1), cat("sh_klo", 1), cat("sh_khi", 1))
 
 
 @njit
@@ -425,11 +518,20 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
     B = plo.shape[1]
     scale = np.maximum(problem.domain_hi - problem.domain_lo, 1e-300)
     tiny = 1e-10 * scale
+    # a parameter box whose pending boxes did not change in a round is left alone from then
+    # on, so that each box's result does not depend on the other boxes of the batch
+    active = np.ones(B, dtype=bool)
     for _ in range(rounds):
         if state.pend_owner.size == 0:
             break
-        ow = state.pend_owner
-        ulo, uhi = state.pend_lo, state.pend_hi
+        act = active[state.pend_owner]
+        if not act.any():
+            break
+        fz_owner = state.pend_owner[~act]
+        fz_lo, fz_hi = state.pend_lo[:, ~act], state.pend_hi[:, ~act]
+        ow = state.pend_owner[act]
+        ulo, uhi = state.pend_lo[:, act], state.pend_hi[:, act]
+        sh_before = np.bincount(state.sh_owner, minlength=B)
         st, klo, khi = problem.test(plo[:, ow], phi[:, ow], ulo, uhi)
         # certified pending boxes become sheets (C = the box, K = Krawczyk image)
         cert = np.nonzero(st == UNIQUE)[0]
@@ -437,6 +539,7 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
         add_sheets(state, B, ow[cert], ulo[:, cert], uhi[:, cert], klo[:, cert], khi[:, cert])
         unk = st == UNKNOWN
         # contract the unknown ones to K ∩ U (all their roots lie there)
+        contracted = unk & np.any((klo > ulo) | (khi < uhi), axis=0)
         ulo = np.where(unk, klo, ulo)
         uhi = np.where(unk, khi, uhi)
         relw = np.max((uhi - ulo) / scale[:, None], axis=0)
@@ -452,23 +555,25 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
                 idx = near[good]
                 xs = x[:, good]
                 spread = np.einsum("kij,jk->ik", S[good], prad[:, good])
-                r_small = 3.0 * spread + tiny[:, None]
-                r_big = np.maximum(uhi[:, idx] - ulo[:, idx], r_small)
-                cands = []
-                for r in (r_big, r_small):
-                    clo = np.maximum(xs - r, problem.domain_lo[:, None])
-                    chi = np.minimum(xs + r, problem.domain_hi[:, None])
-                    o = ow[idx]
-                    s2, kl2, kh2 = problem.test(plo[:, o], phi[:, o], clo, chi)
-                    cands.append((s2, clo, chi, kl2, kh2, o))
-                # prefer the big box; fall back to the small one
-                s_b, s_s = cands[0][0], cands[1][0]
-                pick_b = s_b == UNIQUE
-                pick_s = ~pick_b & (s_s == UNIQUE)
-                for sel, (s2, clo, chi, kl2, kh2, o) in ((pick_b, cands[0]), (pick_s, cands[1])):
-                    w = np.nonzero(sel)[0]
+                # candidate radii: the pending box size, and multiples of the root's
+                # first-order spread over the parameter box; the first certified one wins
+                base = spread + tiny[:, None]
+                radii = (np.maximum(uhi[:, idx] - ulo[:, idx], 1.25 * base), 1.25 * base,
+                         2.5 * base, 5.0 * base)
+                taken = np.zeros(idx.size, dtype=bool)
+                o = ow[idx]
+                for r in radii:
+                    rest = np.nonzero(~taken)[0]
+                    if rest.size == 0:
+                        break
+                    clo = np.maximum(xs[:, rest] - r[:, rest], problem.domain_lo[:, None])
+                    chi = np.minimum(xs[:, rest] + r[:, rest], problem.domain_hi[:, None])
+                    s2, kl2, kh2 = problem.test(plo[:, o[rest]], phi[:, o[rest]], clo, chi)
+                    w = np.nonzero(s2 == UNIQUE)[0]
                     if w.size:
-                        add_sheets(state, B, o[w], clo[:, w], chi[:, w], kl2[:, w], kh2[:, w])
+                        taken[rest[w]] = True
+                        add_sheets(state, B, o[rest[w]], clo[:, w], chi[:, w], kl2[:, w],
+                                   kh2[:, w])
         # drop: no root; certified and accepted (now covered by their own sheet); covered
         keep = st != NO_ROOT
         if state.sh_owner.size:
@@ -479,15 +584,17 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
         keep_idx = np.nonzero(keep)[0]
         sp = keep_idx[splittable[keep_idx]]
         stay = keep_idx[~splittable[keep_idx]]
-        changed = (keep_idx.size != ow.size) or sp.size > 0 or state.sh_owner.size != n_before
-        if sp.size and ow.size + sp.size > max_pending:
+        if sp.size and state.pend_owner.size + sp.size > max_pending:
             sp, stay = np.empty(0, dtype=np.int64), keep_idx
+        box_changed = ~keep | contracted
+        box_changed[sp] = True
+        changed = np.bincount(ow[box_changed], minlength=B) > 0
+        changed |= np.bincount(state.sh_owner, minlength=B) != sh_before
+        active &= changed
         slo, shi = _split(ulo[:, sp], uhi[:, sp], scale)
-        state.pend_owner = np.concatenate([ow[stay], np.tile(ow[sp], 2)])
-        state.pend_lo = np.concatenate([ulo[:, stay], slo], axis=1)
-        state.pend_hi = np.concatenate([uhi[:, stay], shi], axis=1)
-        if not changed:
-            break
+        state.pend_owner = np.concatenate([ow[stay], np.tile(ow[sp], 2), fz_owner])
+        state.pend_lo = np.concatenate([ulo[:, stay], slo, fz_lo], axis=1)
+        state.pend_hi = np.concatenate([uhi[:, stay], shi, fz_hi], axis=1)
     return state
 
 
@@ -521,19 +628,30 @@ class System:
         hi = np.asarray(domain[1], float)
         self.domain_lo, self.domain_hi = lo, hi
         self.blocks = []
+        self.kernels = Kernels(self.equations, self.params, self.unknowns)
+        fill = 0.5 * lo + 0.5 * hi
         for eq_idx, un_idx in _blocks(self.equations, self.unknowns):
             pb = Problem([self.equations[i] for i in eq_idx], self.params,
-                         [self.unknowns[j] for j in un_idx], (lo[un_idx], hi[un_idx]))
+                         [self.unknowns[j] for j in un_idx], (lo[un_idx], hi[un_idx]),
+                         kernels=self.kernels, rows=eq_idx, cols=un_idx, fill=fill)
             self.blocks.append((pb, np.asarray(un_idx, dtype=np.int64)))
         V = self.params + self.unknowns
-        self.extras = {name: IntervalFunction(list(ex), V, mean_value=True)
-                       for name, ex in (extras or {}).items()}
+        # one kernel for all the expressions signed on sheets
+        self.extra_names = []
+        exprs = []
+        for name, ex in (extras or {}).items():
+            ex = list(ex)
+            self.extra_names.append((name, len(exprs), len(exprs) + len(ex)))
+            exprs += ex
+        self.extras_fn = IntervalFunction(exprs, V, mean_value=True) if exprs else None
 
     def evaluate_extras(self, plo, phi, klo, khi):
         res = {}
-        for name, f in self.extras.items():
-            lo, hi, _ = f(np.vstack([plo, klo]), np.vstack([phi, khi]))
-            res[name] = (lo, hi)
+        if self.extras_fn is None:
+            return res
+        lo, hi, _ = self.extras_fn(np.vstack([plo, klo]), np.vstack([phi, khi]))
+        for name, a, b in self.extra_names:
+            res[name] = (lo[a:b], hi[a:b])
         return res
 
 
