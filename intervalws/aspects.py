@@ -539,8 +539,8 @@ def _connect_through_undecided(paving, g, labels, out):
     ai = np.concatenate(ai) if ai else np.zeros(0, np.int64)
     aj = np.concatenate(aj) if aj else np.zeros(0, np.int64)
     # only components of the same signs can be one aspect
-    keyid = np.array([hash((a.sign, a.mode)) for a in out], dtype=np.int64) if k else \
-        np.zeros(0, np.int64)
+    ids = {}
+    keyid = np.array([ids.setdefault((a.sign, a.mode), len(ids)) for a in out], np.int64)
     keep = keyid[ai] == keyid[aj] if ai.size else np.zeros(0, bool)
     ai, aj = ai[keep], aj[keep]
     groups = union_find_components(k, ai, aj) if k else np.zeros(0, np.int64)

@@ -320,3 +320,27 @@ def test_orthoglide_workspace_ppp():
     for a in A:
         assert np.all(ws.sheets["detA"][a.sheets] == a.sign)
         assert np.all(ws.sheets["mode"][a.sheets] == np.array(a.mode))
+
+
+@pytest.mark.slow
+def test_rpr2prr_two_aspects():
+    """RPR-2PRR (seed 000 design a = b = 1, l2 = l3 = 3), its pose box x in [-4, 4],
+    y in [-3, 3], phi in [-pi, pi]; eps = 0.3, signs=True (about 200 s of CPU: marked slow).
+    Source 000: 2 aspects. What the map proves: every certified component has one det A
+    sign, and the components of each sign form exactly one group of possibly connected
+    components (so at most one aspect per sign is compatible with the map, and at least
+    one per sign exists): 2 aspects. The components themselves are cut where a branch
+    crosses alpha2 = +-pi (y = 0) or alpha3 = +-pi, because the sheets of the periodic
+    unknowns alpha2, alpha3 live in the box [-pi, pi] and the engine cannot certify a root
+    on its boundary; the pose box is the whole reachable set (no cut by the box)."""
+    model = iw.load_model("rpr2prr")
+    ws = iw.map_workspace(model, eps=0.3, signs=True)
+    A = aspects(ws, model=model, periodic_unknowns=["alpha2", "alpha3"])
+    assert A.graph.conflict_i.size == 0
+    tot = sum(a.volume for a in A)
+    big = _large(A)
+    assert sum(a.volume for a in big) > 0.95 * tot
+    assert {a.sign for a in big} == {1, -1}
+    groups = {a.sign: {b.group for b in big if b.sign == a.sign} for a in big}
+    assert all(len(g) == 1 for g in groups.values())
+    assert groups[1].isdisjoint(groups[-1])
