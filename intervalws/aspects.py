@@ -77,7 +77,7 @@ def _sign_keys(paving, by):
     cols = []
     for k in by:
         v = np.asarray(sh[k], dtype=np.int8)
-        cols.append(v.reshape(v.shape[0], -1))
+        cols.append(v.reshape(v.shape[0], -1) if v.ndim == 2 else v.reshape(-1, 1))
     keys = np.concatenate(cols, axis=1) if cols else np.zeros((0, 0), np.int8)
     decided = np.all(keys != 0, axis=1)
     return keys, decided

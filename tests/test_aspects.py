@@ -113,6 +113,16 @@ def test_periodic_unknown_shift():
     assert len(aspects(p, periodic_unknowns=["u"])) == 1
 
 
+def test_empty_and_bad_arguments():
+    p = iw.Paving.from_boxes([[0.0], [1.0]], [[1.0], [2.0]])
+    assert list(aspects(p)) == [] and aspects(p).labels.size == 0
+    assert list(basic_regions(p)) == []
+    with pytest.raises(ValueError, match="working-mode"):
+        aspects(p, by=("detA", "mode"))
+    with pytest.raises(ValueError, match="detA"):
+        aspects(p, by=("detB",))
+
+
 def test_basic_regions_and_uniqueness_bound_synthetic():
     lower = [[0.0], [1.0], [2.0], [3.0], [4.0]]
     upper = [[1.0], [2.0], [3.0], [4.0], [5.0]]
