@@ -440,9 +440,10 @@ def aspects(paving, by=("detA",), graph=None, periodic_unknowns=(), model=None):
     Examples
     --------
     >>> import intervalws as iw
-    >>> ws = iw.map_workspace("orthoglide", eps=0.2, signs=True)     # doctest: +SKIP
-    >>> [a.mode for a in iw.aspects(ws, by=("detA", "mode"))][:2]     # doctest: +SKIP
-    [(1, 1, 1), (-1, -1, -1)]
+    >>> ws = iw.map_workspace("orthoglide", eps=0.35, signs=True)    # doctest: +SKIP
+    >>> A = iw.aspects(ws, by=("detA", "mode"))                       # doctest: +SKIP
+    >>> A[0].sign, A[0].mode, A[0].may_connect_through_undecided      # doctest: +SKIP
+    (-1, (1, 1, 1), False)
     """
     by = _check_by(paving, by)
     g = graph if graph is not None else sheet_graph(paving, by, periodic_unknowns, model)
@@ -630,10 +631,10 @@ def basic_regions(joint_paving):
     Examples
     --------
     >>> import intervalws as iw
-    >>> js = iw.map_joint_space("3rpr", eps=1.0, signs=["detA"],
+    >>> js = iw.map_joint_space("3rpr", eps=0.25, signs=["detA"],
     ...                         slice={"rho1": 14.98})             # doctest: +SKIP
-    >>> sorted({r.total for r in iw.basic_regions(js)})           # doctest: +SKIP
-    [0, 2, 4, 6]
+    >>> for r in iw.basic_regions(js):                            # doctest: +SKIP
+    ...     print(r.counts, r.volume)
     """
     if "detA" not in joint_paving.sheets:
         raise ValueError("the paving has no det A signs: map it with signs=['detA']")
@@ -717,9 +718,8 @@ def uniqueness_domains(model, eps=0.05, *, slice=None, joint_paving=None, **kwar
     Examples
     --------
     >>> import intervalws as iw
-    >>> ud = iw.uniqueness_domains("3rpr", eps=1.0, slice={"rho1": 14.98})   # doctest: +SKIP
-    >>> ud.lower_bound                                                       # doctest: +SKIP
-    {1: 3, -1: 3}
+    >>> ud = iw.uniqueness_domains("3rpr", eps=0.25, slice={"rho1": 14.98})  # doctest: +SKIP
+    >>> ud.lower_bound, ud.cuspidal      # {det A sign: n}, True when some n >= 2  # doctest: +SKIP
     """
     if joint_paving is None:
         from .maps import map_joint_space
