@@ -15,11 +15,15 @@ from .model import Model, load_model, list_models
 from .paving import Paving, INSIDE, OUTSIDE, UNDECIDED, PENDING
 from .maps import map_workspace, map_joint_space, resume
 from .connectivity import components
+from .aspects import aspects, basic_regions, uniqueness_domains, sheet_graph
+from .trajectory import check_trajectory, TrajectoryResult
+from .report import report
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ModelError", "Model", "load_model", "list_models", "Paving", "INSIDE", "OUTSIDE",
     "UNDECIDED", "PENDING", "map_workspace", "map_joint_space", "resume", "components",
-    "__version__",
+    "aspects", "basic_regions", "uniqueness_domains", "sheet_graph", "check_trajectory",
+    "TrajectoryResult", "report", "__version__",
 ]

@@ -43,3 +43,22 @@ def kernel(func):
 
 
 prange = range if PURE_PYTHON else numba.prange
+
+
+SMALL_BATCH = 8192
+
+
+def call(fn, n, *args):
+    """Call a batch kernel over ``n`` boxes; small batches run on one thread (starting the
+    thread pool costs more than it saves below a few thousand boxes, and much more on a
+    loaded machine)."""
+    if PURE_PYTHON or n >= SMALL_BATCH:
+        return fn(*args)
+    prev = numba.get_num_threads()
+    if prev == 1:
+        return fn(*args)
+    numba.set_num_threads(1)
+    try:
+        return fn(*args)
+    finally:
+        numba.set_num_threads(prev)

@@ -451,7 +451,7 @@ class IntervalFunction:
         out_hi = np.empty((len(self.exprs), N))
         flag = np.zeros(N, dtype=np.int64)
         if N:
-            self.fn(lo, hi, out_lo, out_hi, flag)
+            _numba.call(self.fn, N, lo, hi, out_lo, out_hi, flag)
         return out_lo, out_hi, flag
 
 
@@ -474,7 +474,7 @@ class FloatFunction:
         x = _columns(x, len(self.variables))
         out = np.empty((len(self.exprs), x.shape[1]))
         if x.shape[1]:
-            self.fn(x, out)
+            _numba.call(self.fn, x.shape[1], x, out)
         return out
 
 

@@ -74,7 +74,11 @@ def _slice_subs(model, slice_, allowed, kind):
 
 
 def _extras(model, subs):
-    ex = {"detA": [model.det_A.xreplace(subs)], "detB": [model.det_B.xreplace(subs)]}
+    ex = {}
+    for name, d in (("detA", model.det_A), ("detB", model.det_B)):
+        # an unevaluated Determinant (large systems) is not signed: sheets keep sign 0
+        if not isinstance(d, sympy.Determinant):
+            ex[name] = [d.xreplace(subs)]
     if getattr(model, "decoupled", False):
         mode = []
         for eq, q in zip(model.equations, model.joints):
@@ -141,6 +145,29 @@ def _check_slice_in_bounds(model, subs, table):
                              f"[{float(lo)}, {float(hi)}]")
 
 
+def _restrict(names, lo, hi, box):
+    """Restrict the paved box to ``box`` = {name: (lo, hi)} (a region of interest)."""
+    if not box:
+        return lo, hi
+    lo, hi = lo.copy(), hi.copy()
+    for k, v in dict(box).items():
+        if k not in names:
+            raise ValueError(f"box names {k!r}, which is not a paved coordinate (expected one "
+                             f"of {names})")
+        try:
+            a, b = (float(v[0]), float(v[1]))
+        except (TypeError, ValueError, IndexError):
+            raise ValueError(f"box[{k!r}] must be a pair (lo, hi), got {v!r}") from None
+        if not (math.isfinite(a) and math.isfinite(b) and a < b):
+            raise ValueError(f"box[{k!r}] needs finite lo < hi, got {v!r}")
+        i = names.index(k)
+        if a < lo[i] or b > hi[i]:
+            raise ValueError(f"box[{k!r}] = ({a}, {b}) leaves the model's range "
+                             f"[{lo[i]}, {hi[i]}]")
+        lo[i], hi[i] = a, b
+    return lo, hi
+
+
 def _decide(signs):
     dec = ["count"]
     if signs is True:
@@ -157,7 +184,7 @@ def _meta(model, kind, subs, eps, search):
                 eps_requested=eps)
 
 
-def map_workspace(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
+def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_boxes=None,
                   time_limit=None, progress=False):
     """Certified map of the pose box: number of IKP solutions within joint limits per box.
 
@@ -168,6 +195,7 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
     signs : False, True, or a list among ``"detA"``, ``"detB"``, ``"mode"``: also split until
         these signs are decided on every sheet (or ``eps`` is reached)
     slice : dict, fixes some pose coordinates (a section of the workspace)
+    box : dict name -> (lo, hi), restricts the paved box to a region of interest
     max_boxes, time_limit : stop limits; the result is then incomplete and resumable
     progress : show a tqdm progress bar
 
@@ -186,13 +214,15 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
     eps = _check_eps(eps)
     pb, (lo, hi), subs, fixed = ikp_problem(model, slice)
     _check_slice_in_bounds(model, subs, model.bounds)
-    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed,
+    full = hi - lo
+    lo, hi = _restrict([str(p) for p in pb.params if p not in subs], lo, hi, box)
+    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed, rel_scale=full,
                 periodic=[str(p) for p in pb.params if str(p) in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
                 meta=_meta(model, "workspace", subs, eps, "joint limits"))
 
 
-def map_joint_space(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
+def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_boxes=None,
                     time_limit=None, progress=False):
     """Certified map of the joint box: number of DKP solutions inside the pose box per box.
 
@@ -203,7 +233,9 @@ def map_joint_space(model, eps=0.05, *, signs=False, slice=None, max_boxes=None,
     eps = _check_eps(eps)
     pb, (lo, hi), subs, fixed = dkp_problem(model, slice)
     _check_slice_in_bounds(model, subs, model.joint_limits)
-    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed,
+    full = hi - lo
+    lo, hi = _restrict([str(p) for p in pb.params if p not in subs], lo, hi, box)
+    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed, rel_scale=full,
                 periodic=[str(p) for p in pb.params if str(p) in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
                 meta=_meta(model, "joint space", subs, eps, "pose box"))

@@ -609,13 +609,17 @@ class Model:
 
     @property
     def det_A(self):
-        """det A, exact and expanded (parallel singularities: det A = 0)."""
-        return self._cached("det_A", lambda: sympy.expand(self.A.det(method="berkowitz")))
+        """det A, exact and expanded (parallel singularities: det A = 0).
+
+        For matrices larger than ``MAX_EXPANDED_DET`` (e.g. the 7x7 A of the 3-RPS with a
+        quaternion pose, whose expanded determinant has ~10^5 terms) this is the unevaluated
+        ``sympy.Determinant(A)``; maps then leave the det A sign of sheets undecided."""
+        return self._cached("det_A", lambda: _det(self.A))
 
     @property
     def det_B(self):
-        """det B, exact and expanded (serial singularities: det B = 0)."""
-        return self._cached("det_B", lambda: sympy.expand(self.B.det(method="berkowitz")))
+        """det B, exact and expanded (serial singularities: det B = 0); see ``det_A``."""
+        return self._cached("det_B", lambda: _det(self.B))
 
     @property
     def leg_of_joint(self):
@@ -659,6 +663,15 @@ class Model:
 # --------------------------------------------------------------------------------------
 # loading
 # --------------------------------------------------------------------------------------
+
+MAX_EXPANDED_DET = 4
+
+
+def _det(M):
+    if M.shape[0] > MAX_EXPANDED_DET and not M.is_diagonal():
+        return sympy.Determinant(M)
+    return sympy.expand(M.det(method="berkowitz"))
+
 
 def _builtin_dir():
     return importlib.resources.files("intervalws.models")

@@ -257,7 +257,7 @@ class _Run:
     """Mutable state of a paving run (frontier + accumulated leaves), resumable."""
 
     def __init__(self, problem, box_lo, box_hi, eps, decide, inner_rel, chunk, periodic,
-                 variables, meta, fixed=None):
+                 variables, meta, fixed=None, rel_scale=None):
         self.problem = problem
         # parameters held fixed (slices): index -> (lo, hi) enclosure of the value
         self.fixed = dict(fixed or {})
@@ -272,6 +272,10 @@ class _Run:
         self.frame_lo = self.box_lo - FRAME_MARGIN_LO * w
         self.frame_hi = self.box_hi + FRAME_MARGIN_HI * w
         self.eps = np.broadcast_to(np.asarray(eps, float), w.shape).copy()
+        # widths the inner resolution is measured against (the model's full ranges, so that
+        # a restricted box gets the same inner resolution as the full map)
+        self.rel_scale = (np.asarray(rel_scale, float) if rel_scale is not None
+                          else self.frame_hi - self.frame_lo)
         self.decide = tuple(decide)
         self.inner_rel = inner_rel
         self.chunk = chunk
@@ -313,8 +317,7 @@ class _Run:
         if self.fixed_idx.size:
             plo[self.fixed_idx] = self.fixed_lo[:, None]
             phi[self.fixed_idx] = self.fixed_hi[:, None]
-        fw = self.frame_hi - self.frame_lo
-        rel = np.max((hi - lo) / fw, axis=1)
+        rel = np.max((hi - lo) / self.rel_scale, axis=1)
         final = np.all(hi - lo <= self.eps, axis=1)
         split_rel = np.where(final, rel * self.inner_rel / 4.0, rel * self.inner_rel)
         ns = np.ones(B, np.int64)
@@ -322,7 +325,8 @@ class _Run:
         nonzero = np.ones(B, bool)
         for (bp, _), st in zip(pb.blocks, state):
             refresh_sheets(bp, plo, phi, st)
-            advance(bp, plo, phi, st, split_rel, rounds=12)
+            # boxes at the final width get many more rounds: nothing is inherited after them
+            advance(bp, plo, phi, st, split_rel, rounds=64 if final.all() else 16)
             a, b = st.counts(B)
             ns *= a
             npd += b
@@ -491,14 +495,14 @@ def _pick_mode(signs, rows):
 
 def pave(problem, box_lo, box_hi, eps, decide=("count",), variables=None, periodic=(),
          max_boxes=None, time_limit=None, progress=False, inner_rel=2.0, chunk=20000,
-         meta=None, fixed=None):
+         meta=None, fixed=None, rel_scale=None):
     """Pave the box of the problem's parameters; see :func:`intervalws.map_workspace`."""
     box_lo = np.asarray(box_lo, float)
     box_hi = np.asarray(box_hi, float)
     fixed = dict(fixed or {})
     variables = variables or [str(p) for i, p in enumerate(problem.params) if i not in fixed]
     run = _Run(problem, box_lo, box_hi, eps, decide, inner_rel, chunk, periodic, variables,
-               meta or {}, fixed=fixed)
+               meta or {}, fixed=fixed, rel_scale=rel_scale)
     return run.run(max_boxes=max_boxes, time_limit=time_limit, progress=progress)
 
 

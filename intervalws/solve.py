@@ -27,7 +27,7 @@ avoids the classical failure where a root sits on the face between two pending b
 import numpy as np
 import sympy
 
-from ._numba import kernel, njit, prange
+from ._numba import call, kernel, njit, prange
 from .codegen import FloatFunction, IntervalFunction
 from .interval import i_add, i_mid, i_mul, i_sub
 
@@ -286,7 +286,7 @@ class Problem:
             jlo, jhi, jflag = self.JU(pl, ph, ul, uh)
             kl, kh = np.empty_like(ul), np.empty_like(uh)
             st = np.empty(idx.size, dtype=np.int64)
-            krawczyk(ul, uh, c, flo, fhi, jlo, jhi, kl, kh, st)
+            call(krawczyk, idx.size, ul, uh, c, flo, fhi, jlo, jhi, kl, kh, st)
             st[(fflag != 0) | (jflag != 0)] = UNKNOWN
             status[idx] = st
             klo[:, idx] = kl
@@ -312,7 +312,8 @@ class Problem:
             g, ju, _ = self.point(p[:, idx], x[:, idx])
             step = np.empty((m, idx.size))
             fine = np.empty(idx.size, dtype=np.bool_)
-            solve_small(np.ascontiguousarray(ju), np.ascontiguousarray(g), step, fine)
+            call(solve_small, idx.size, np.ascontiguousarray(ju), np.ascontiguousarray(g),
+                 step, fine)
             xi = x[:, idx] - np.where(fine, step, np.nan)
             x[:, idx] = xi
             small = fine & np.all(np.abs(step) <= 1e-13 * scale, axis=0)
@@ -325,8 +326,8 @@ class Problem:
             sol = np.empty((m, idx.size))
             for j in range(dp):
                 fine = np.empty(idx.size, dtype=np.bool_)
-                solve_small(np.ascontiguousarray(ju), np.ascontiguousarray(jp[j::dp]), sol,
-                            fine)
+                call(solve_small, idx.size, np.ascontiguousarray(ju),
+                     np.ascontiguousarray(jp[j::dp]), sol, fine)
                 S[idx, :, j] = np.abs(sol.T)
                 good[idx[~fine]] = False
         inside = np.all((x >= self.domain_lo[:, None]) & (x <= self.domain_hi[:, None]), axis=0)

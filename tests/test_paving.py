@@ -184,3 +184,115 @@ def test_result_does_not_depend_on_batch_size(orthoglide):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     for k in a.sheets:
         assert np.array_equal(a.sheets[k], b.sheets[k]), k
+
+
+# --- 3-RPR direct kinematics on the slice rho1 = 14.98 -----------------------------------
+
+RPR_ZOOMS = {  # oracle points (tests/oracles.py RPR3_SLICE_EXAMPLES) with their DKP count
+    0: (7.5, 13.5), 2: (23.5, 8.5), 4: (17.0, 11.0), 6: (16.0, 17.0)}
+
+
+@pytest.fixture(scope="module")
+def rpr_zooms():
+    out = {}
+    for c, (r2, r3) in RPR_ZOOMS.items():
+        out[c] = iw.map_joint_space("3rpr", eps=0.05, slice={"rho1": 14.98},
+                                    box={"rho2": (r2 - 0.25, r2 + 0.25),
+                                         "rho3": (r3 - 0.25, r3 + 0.25)})
+    return out
+
+
+def test_rpr_slice_counts_0_2_4_6_all_occur(rpr_zooms):
+    for c, p in rpr_zooms.items():
+        assert p.meta["slice"] == {"rho1": "749/50"} and p.variables == ["rho2", "rho3"]
+        counts = p.counts()
+        assert counts.get(c, 0) > 0.5 * 0.25, (c, counts)
+
+
+def test_rpr_counts_match_degree6_oracle(rpr_zooms):
+    """>= 200 random joint points inside certified boxes: the certified count equals the
+    number of real roots of the degree-6 polynomial, split by the sign of det A."""
+    from oracles import rpr3_dkp
+    rng = np.random.default_rng(7)
+    checked = 0
+    for p in rpr_zooms.values():
+        ok = np.nonzero(p.count >= 0)[0]
+        for b in np.repeat(rng.choice(ok, size=min(30, ok.size), replace=False), 5):
+            r2, r3 = rng.uniform(p.lower[b], p.upper[b])
+            sols = rpr3_dkp(14.98, r2, r3)
+            assert len(sols) == p.count[b], (r2, r3, len(sols), p.count[b])
+            sh = np.nonzero(p.sheets["box"] == b)[0]
+            # every oracle solution lies in exactly one sheet's root enclosure
+            for (x, y, a, sg) in sols:
+                hit = [s for s in sh if np.all(p.sheets["klo"][s] - 1e-9 <= [x, y, a])
+                       and np.all([x, y, a] <= p.sheets["khi"][s] + 1e-9)]
+                assert len(hit) == 1, (r2, r3, x, y, a)
+                if p.sheets["detA"][hit[0]] != 0:
+                    assert p.sheets["detA"][hit[0]] == sg
+            checked += 1
+    assert checked >= 200
+
+
+def test_rpr_full_slice_is_sound():
+    """A coarse map of the whole slice: wherever a count is certified it matches the oracle."""
+    from oracles import rpr3_dkp
+    p = iw.map_joint_space("3rpr", eps=2.0, slice={"rho1": 14.98})
+    assert p.complete and p.volume("outside") > 0
+    rng = np.random.default_rng(3)
+    for b in rng.choice(len(p), size=min(80, len(p)), replace=False):
+        r2, r3 = rng.uniform(p.lower[b], p.upper[b])
+        n = len(rpr3_dkp(14.98, r2, r3))
+        if p.count[b] >= 0:
+            assert n == p.count[b]
+        if p.status[b] == iw.OUTSIDE:
+            assert n == 0
+        if p.status[b] == iw.INSIDE:
+            assert n >= 1
+
+
+def test_box_argument_errors():
+    with pytest.raises(ValueError, match="not a paved"):
+        iw.map_joint_space("3rpr", eps=1, slice={"rho1": 14.98}, box={"rho1": (1, 2)})
+    with pytest.raises(ValueError, match="leaves"):
+        iw.map_joint_space("3rpr", eps=1, box={"rho2": (0, 50)})
+    with pytest.raises(ValueError, match="lo < hi"):
+        iw.map_joint_space("3rpr", eps=1, box={"rho2": (5, 4)})
+
+
+def test_3rps_reaches_16_certified_dkp_solutions():
+    """Source 001: the 3-RPS (g = h = 1) has up to 16 real DKP solutions, 8 per operation
+    mode. Certified on a small joint box near rho = (3, 3.1, 3.1), each mode separately."""
+    m = iw.load_model("3rps")
+    total = 0
+    for om in ("OM1", "OM2"):
+        p = iw.map_joint_space(m.operation_mode(om), eps=0.01, slice={"rho1": 3},
+                               box={"rho2": (3.09, 3.11), "rho3": (3.09, 3.11)},
+                               time_limit=300)
+        c = p.counts()
+        assert c.get(8, 0) > 0.5 * 0.02 ** 2, (om, c)
+        assert max(c) == 8
+        total += 8
+    assert total == 16
+
+
+def test_rpr2prr_joint_slice_counts():
+    m = iw.load_model("rpr2prr")
+    q = [str(j) for j in m.joints]
+    p = iw.map_joint_space(m, eps=0.5, slice={q[0]: 3}, time_limit=240)
+    assert p.variables == q[1:]
+    c = p.counts()
+    assert any(k > 0 for k in c), c
+    # every certified sheet's root enclosure holds a solution: check by float Newton
+    from intervalws.maps import dkp_problem
+    pb, _, _, fixed = dkp_problem(m, {q[0]: 3})
+    rng = np.random.default_rng(0)
+    sh = p.sheets
+    for s in rng.choice(sh["box"].size, size=min(40, sh["box"].size), replace=False):
+        b = sh["box"][s]
+        pt = rng.uniform(p.lower[b], p.upper[b])
+        prm = np.array([3.0, *pt])[:, None]
+        x0 = (0.5 * (sh["klo"][s] + sh["khi"][s]))[:, None]
+        bp, idx = pb.blocks[0]
+        x, ok, _ = bp.newton(prm, x0)
+        assert ok[0]
+        assert np.all(sh["klo"][s] - 1e-9 <= x[:, 0]) and np.all(x[:, 0] <= sh["khi"][s] + 1e-9)

@@ -1,0 +1,185 @@
+"""Generated interval kernels: enclosures against mpmath at 50 digits, mean-value form vs
+natural form, constants enclosed, unsupported nodes refused, kernels cached across processes."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import mpmath
+import numpy as np
+import pytest
+import sympy
+
+import intervalws as iw
+from intervalws.codegen import (CodegenError, IntervalFunction, enclose_constant,
+                                interval_source)
+
+MODELS = ["orthoglide", "hybridglide", "triaglide", "uranesx", "3rpr", "rpr2prr", "3ppps",
+          "3rps"]
+
+
+def _setup(name):
+    m = iw.load_model(name)
+    V = list(m.pose) + list(m.joints) + list(m.passive)
+    table = dict(m.bounds)
+    table.update(m.joint_limits)
+    lo = np.array([float(table[str(v)][0]) for v in V])
+    hi = np.array([float(table[str(v)][1]) for v in V])
+    exprs = list(m.F) + [m.det_A, m.det_B]
+    return m, V, lo, hi, exprs
+
+
+def _random_boxes(rng, lo, hi, n, rel):
+    w = (hi - lo)[:, None] * rel * rng.uniform(0.05, 1.0, (lo.size, n))
+    c = lo[:, None] + (hi - lo)[:, None] * rng.uniform(0, 1, (lo.size, n))
+    return c - w / 2, c + w / 2
+
+
+def _check_enclosures(exprs, V, blo, bhi, out_lo, out_hi, rng, npts=4):
+    fs = sympy.lambdify(V, exprs, modules="mpmath")
+    bad = []
+    with mpmath.workdps(50):
+        for k in range(blo.shape[1]):
+            for _ in range(npts):
+                p = rng.uniform(blo[:, k], bhi[:, k])
+                vals = fs(*[mpmath.mpf(float(v)) for v in p])
+                for r, v in enumerate(vals):
+                    if not (mpmath.mpf(out_lo[r, k]) <= v <= mpmath.mpf(out_hi[r, k])):
+                        bad.append((r, k, p, v, out_lo[r, k], out_hi[r, k]))
+    return bad
+
+
+@pytest.mark.parametrize("name", ["orthoglide", "3rpr"])
+def test_compiled_enclosures_contain_exact_values(name):
+    m, V, lo, hi, exprs = _setup(name)
+    rng = np.random.default_rng(11)
+    mv = IntervalFunction(exprs, V, mean_value=True)
+    nat = IntervalFunction(exprs, V, mean_value=False)
+    for rel in (0.3, 1e-3):
+        blo, bhi = _random_boxes(rng, lo, hi, 60, rel)
+        a, b, fl = mv(blo, bhi)
+        c, d, fl2 = nat(blo, bhi)
+        assert np.all(fl == 0) and np.all(fl2 == 0)
+        assert not _check_enclosures(exprs, V, blo, bhi, a, b, rng)
+        assert not _check_enclosures(exprs, V, blo, bhi, c, d, rng, npts=1)
+        # the combined form is never wider than the natural one
+        assert np.all(b - a <= d - c)
+    # ... and strictly tighter on small boxes for det A
+    blo, bhi = _random_boxes(rng, lo, hi, 400, 1e-3)
+    a, b, _ = mv(blo, bhi)
+    c, d, _ = nat(blo, bhi)
+    r = len(exprs) - 2
+    assert np.mean(b[r] - a[r]) < 0.9 * np.mean(d[r] - c[r])
+    assert np.mean((b[r] - a[r]) < (d[r] - c[r])) > 0.5
+
+
+_PURE = textwrap.dedent("""
+    import json, sys
+    import numpy as np, sympy, mpmath
+    sys.path.insert(0, {tests!r})
+    import intervalws as iw
+    from intervalws import _numba
+    from intervalws.codegen import IntervalFunction
+    assert _numba.PURE_PYTHON
+    from test_codegen import _setup, _random_boxes, _check_enclosures
+    out = {{}}
+    rng = np.random.default_rng(3)
+    for name in {models!r}:
+        m, V, lo, hi, exprs = _setup(name)
+        mv = IntervalFunction(exprs, V, mean_value=True)
+        nat = IntervalFunction(exprs, V, mean_value=False)
+        blo, bhi = _random_boxes(rng, lo, hi, 6, 0.2)
+        a, b, fl = mv(blo, bhi)
+        c, d, _ = nat(blo, bhi)
+        bad = _check_enclosures(exprs, V, blo, bhi, a, b, rng, npts=3)
+        slo, shi = _random_boxes(rng, lo, hi, 6, 1e-4)
+        sa, sb, _ = mv(slo, shi)
+        sc, sd, _ = nat(slo, shi)
+        r = len(exprs) - 2
+        out[name] = dict(bad=len(bad), never_wider=bool(np.all(b - a <= d - c)),
+                         tighter=float(np.mean(sb[r] - sa[r]) / np.mean(sd[r] - sc[r])),
+                         flags=int(fl.max()))
+    print(json.dumps(out))
+""")
+
+
+def test_every_builtin_model_pure_python_path(tmp_path):
+    """All built-in models (F, det A, det B), through the same generated source run as plain
+    Python (INTERVALWS_PURE_PYTHON=1): no compile, so every model fits in the test budget."""
+    env = dict(os.environ, INTERVALWS_PURE_PYTHON="1", INTERVALWS_CACHE=str(tmp_path))
+    code = _PURE.format(tests=os.path.dirname(__file__), models=MODELS)
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert set(out) == set(MODELS)
+    for name, r in out.items():
+        assert r["bad"] == 0, name
+        assert r["never_wider"], name
+        assert r["tighter"] < 1.0, (name, r)
+
+
+def test_constants_are_enclosed():
+    for c in [sympy.Rational(1, 3), sympy.sqrt(3), sympy.pi, sympy.sqrt(4264957983) / 28400,
+              sympy.Rational(1591, 100)]:
+        lo, hi = enclose_constant(c)
+        with mpmath.workdps(60):
+            v = mpmath.mpf(sympy.N(c, 60)._mpf_) if not c.is_Rational else \
+                mpmath.mpf(int(c.p)) / int(c.q)
+            assert mpmath.mpf(lo) <= v <= mpmath.mpf(hi)
+        assert hi - lo <= 4 * np.spacing(abs(float(c)))
+    assert enclose_constant(sympy.Rational(1, 4)) == (0.25, 0.25)
+    src = interval_source([sympy.Symbol("x") / 3], [sympy.Symbol("x")])
+    assert "0.3333333333333333" in src and "0.33333333333333337" in src
+
+
+def test_powers_print_as_powers():
+    x = sympy.Symbol("x")
+    src = interval_source([x**2 + x**5], [x], mean_value=False)
+    assert "i_sqr(" in src and "i_pown(" in src and "i_mul(v0" not in src
+    f = IntervalFunction([x**2], [x], mean_value=False)
+    lo, hi, _ = f(np.array([[-1.0]]), np.array([[1.0]]))
+    assert lo[0, 0] == 0.0  # a square, not x*x = [-1, 1]
+
+
+def test_unsupported_nodes_raise():
+    x, y = sympy.symbols("x y")
+    for e in [x**y, sympy.gamma(x), x**sympy.Rational(1, 3), sympy.atan(x)]:
+        with pytest.raises(CodegenError):
+            interval_source([e], [x, y])
+    with pytest.raises(CodegenError, match="not among"):
+        interval_source([x + y], [x])
+
+
+def test_sqrt_domain_flag():
+    x = sympy.Symbol("x")
+    f = IntervalFunction([sympy.sqrt(x)], [x])
+    lo, hi, fl = f(np.array([[-2.0, -1.0, 1.0]]), np.array([[-1.0, 4.0, 4.0]]))
+    assert fl.tolist() == [2, 1, 0]
+    assert lo[0, 2] <= 1.0 <= hi[0, 2] and lo[0, 2] <= 2.0 <= hi[0, 2]
+
+
+_REUSE = textwrap.dedent("""
+    import time, numpy as np, sympy
+    from intervalws.codegen import IntervalFunction
+    x, y = sympy.symbols("x y")
+    f = IntervalFunction([sympy.sin(x) * y**3 - x / 7 + sympy.sqrt(2) * x * y], [x, y])
+    t = time.perf_counter()
+    f(np.zeros((2, 4)), np.ones((2, 4)))
+    print(time.perf_counter() - t)
+""")
+
+
+def test_second_process_reuses_compiled_kernels(tmp_path):
+    env = dict(os.environ, INTERVALWS_CACHE=str(tmp_path))
+    env.pop("INTERVALWS_PURE_PYTHON", None)
+    times = []
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-c", _REUSE], env=env, capture_output=True,
+                           text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        times.append(float(r.stdout.strip().splitlines()[-1]))
+    first, second = times
+    assert second < 0.5 * first and second < 5.0, times
