@@ -21,6 +21,20 @@ __all__ = ["map_workspace", "map_joint_space", "resume", "ikp_problem", "dkp_pro
 _PROBLEMS = {}
 
 
+def _eps_vector(eps, names):
+    """eps as one number, or a dict giving each paved coordinate its own minimum width."""
+    if isinstance(eps, dict):
+        unknown = set(eps) - set(names)
+        if unknown:
+            raise ValueError(f"eps names {sorted(unknown)}, which are not paved coordinates "
+                             f"(expected {names})")
+        missing = [n for n in names if n not in eps]
+        if missing:
+            raise ValueError(f"eps gives no width for {missing}")
+        return np.array([_check_eps(eps[n]) for n in names])
+    return np.full(len(names), _check_eps(eps))
+
+
 def _check_eps(eps):
     try:
         e = float(eps)
@@ -181,7 +195,7 @@ def _meta(model, kind, subs, eps, search):
     return dict(model=model.name, kind=kind, parameters={k: str(v) for k, v in
                                                           model.parameters.items()},
                 slice={str(k): str(v) for k, v in subs.items()}, search_domain=search,
-                eps_requested=eps)
+                eps_requested=[float(e) for e in np.atleast_1d(eps)])
 
 
 def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_boxes=None,
@@ -191,7 +205,8 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_box
     Parameters
     ----------
     model : Model or str
-    eps : float, boxes narrower than ``eps`` in every coordinate are not split further
+    eps : float, or dict {coordinate: width}: boxes narrower than ``eps`` in every coordinate
+        are not split further (a dict gives angles and lengths their own resolution)
     signs : False, True, or a list among ``"detA"``, ``"detB"``, ``"mode"``: also split until
         these signs are decided on every sheet (or ``eps`` is reached)
     slice : dict, fixes some pose coordinates (a section of the workspace)
@@ -211,8 +226,9 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_box
     [1, 2, 4, 8]
     """
     model = _as_model(model)
-    eps = _check_eps(eps)
+    eps_in = eps
     pb, (lo, hi), subs, fixed = ikp_problem(model, slice)
+    eps = _eps_vector(eps_in, [str(p) for p in pb.params if p not in subs])
     _check_slice_in_bounds(model, subs, model.bounds)
     full = hi - lo
     lo, hi = _restrict([str(p) for p in pb.params if p not in subs], lo, hi, box)
@@ -230,8 +246,9 @@ def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_b
     ``{"rho1": 14.98}`` for a 2-D section of the 3-RPR joint space.
     """
     model = _as_model(model)
-    eps = _check_eps(eps)
+    eps_in = eps
     pb, (lo, hi), subs, fixed = dkp_problem(model, slice)
+    eps = _eps_vector(eps_in, [str(p) for p in pb.params if p not in subs])
     _check_slice_in_bounds(model, subs, model.joint_limits)
     full = hi - lo
     lo, hi = _restrict([str(p) for p in pb.params if p not in subs], lo, hi, box)

@@ -611,9 +611,10 @@ class Model:
     def det_A(self):
         """det A, exact and expanded (parallel singularities: det A = 0).
 
-        For matrices larger than ``MAX_EXPANDED_DET`` (e.g. the 7x7 A of the 3-RPS with a
-        quaternion pose, whose expanded determinant has ~10^5 terms) this is the unevaluated
-        ``sympy.Determinant(A)``; maps then leave the det A sign of sheets undecided."""
+        When the determinant of a matrix larger than 4x4 has more than ``MAX_DET_OPS``
+        operations (the 7x7 A of the 3-RPS with a quaternion pose: ~4*10^5) this is the
+        unevaluated ``sympy.Determinant(A)``; maps then leave the det A sign of sheets
+        undecided."""
         return self._cached("det_A", lambda: _det(self.A))
 
     @property
@@ -664,13 +665,14 @@ class Model:
 # loading
 # --------------------------------------------------------------------------------------
 
-MAX_EXPANDED_DET = 4
+MAX_DET_OPS = 20000
 
 
 def _det(M):
-    if M.shape[0] > MAX_EXPANDED_DET and not M.is_diagonal():
+    d = M.det(method="berkowitz")
+    if M.shape[0] > 4 and sympy.count_ops(d) > MAX_DET_OPS:
         return sympy.Determinant(M)
-    return sympy.expand(M.det(method="berkowitz"))
+    return sympy.expand(d)
 
 
 def _builtin_dir():
