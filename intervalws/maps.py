@@ -89,9 +89,12 @@ def _slice_subs(model, slice_, allowed, kind):
 
 def _extras(model, subs):
     ex = {}
-    for name, d in (("detA", model.det_A), ("detB", model.det_B)):
-        # an unevaluated Determinant (large systems) is not signed: sheets keep sign 0
-        if not isinstance(d, sympy.Determinant):
+    for name, d, M in (("detA", model.det_A, model.A), ("detB", model.det_B, model.B)):
+        if isinstance(d, sympy.Determinant):
+            # large systems: the determinant is enclosed numerically from the generated
+            # enclosures of the matrix entries (interval Gaussian elimination)
+            ex[name] = ("det", [e.xreplace(subs) for e in M])
+        else:
             ex[name] = [d.xreplace(subs)]
     if getattr(model, "decoupled", False):
         mode = []

@@ -29,7 +29,7 @@ import sympy
 
 from ._numba import call, kernel, njit, prange
 from .codegen import FloatFunction, IntervalFunction
-from .interval import i_add, i_mid, i_mul, i_sub
+from .interval import i_add, i_div, i_mid, i_mul, i_sub
 
 __all__ = ["Kernels", "Problem", "System", "SolveState", "krawczyk", "advance", "product_sheets"]
 
@@ -637,22 +637,41 @@ class System:
                          kernels=self.kernels, rows=eq_idx, cols=un_idx, fill=fill)
             self.blocks.append((pb, np.asarray(un_idx, dtype=np.int64)))
         V = self.params + self.unknowns
-        # one kernel for all the expressions signed on sheets
+        # one kernel for all the expressions signed on sheets (natural ∩ mean value), and
+        # one natural kernel for the entries of matrices whose determinant is enclosed
+        # numerically
         self.extra_names = []
-        exprs = []
+        exprs, entries = [], []
         for name, ex in (extras or {}).items():
-            ex = list(ex)
-            self.extra_names.append((name, len(exprs), len(exprs) + len(ex)))
-            exprs += ex
+            # ("det", entries) asks for the determinant of a matrix given by its entries
+            if isinstance(ex, tuple) and ex and ex[0] == "det":
+                ex = list(ex[1])
+                self.extra_names.append((name, len(entries), len(entries) + len(ex), "det"))
+                entries += ex
+            else:
+                ex = list(ex)
+                self.extra_names.append((name, len(exprs), len(exprs) + len(ex), "list"))
+                exprs += ex
         self.extras_fn = IntervalFunction(exprs, V, mean_value=True) if exprs else None
+        self.entries_fn = IntervalFunction(entries, V, mean_value=False) if entries else None
 
     def evaluate_extras(self, plo, phi, klo, khi):
         res = {}
-        if self.extras_fn is None:
-            return res
-        lo, hi, _ = self.extras_fn(np.vstack([plo, klo]), np.vstack([phi, khi]))
-        for name, a, b in self.extra_names:
-            res[name] = (lo[a:b], hi[a:b])
+        X = (np.vstack([plo, klo]), np.vstack([phi, khi]))
+        lo = hi = elo = ehi = None
+        if self.extras_fn is not None:
+            lo, hi, _ = self.extras_fn(*X)
+        if self.entries_fn is not None:
+            elo, ehi, _ = self.entries_fn(*X)
+        for name, a, b, kind in self.extra_names:
+            if kind == "det":
+                n = elo.shape[1]
+                dlo, dhi = np.empty(n), np.empty(n)
+                call(interval_det, n, np.ascontiguousarray(elo[a:b]),
+                     np.ascontiguousarray(ehi[a:b]), dlo, dhi)
+                res[name] = (dlo[None, :], dhi[None, :])
+            else:
+                res[name] = (lo[a:b], hi[a:b])
         return res
 
 
@@ -714,3 +733,75 @@ def product_sheets(states, nbox, index_maps, m):
         khi[idx] = st.sh_khi[:, r]
     order = np.argsort(owner, kind="stable")
     return owner[order], lo[:, order], hi[:, order], klo[:, order], khi[:, order]
+
+
+@njit
+def _ival_det_inplace(alo, ahi, m):
+    """Interval Gaussian elimination (pivot: largest mignitude); returns (lo, hi) of det."""
+    dlo, dhi = 1.0, 1.0
+    sign = 1.0
+    for col in range(m):
+        piv = -1
+        best = 0.0
+        for r in range(col, m):
+            mig = 0.0 if alo[r, col] <= 0.0 <= ahi[r, col] else min(abs(alo[r, col]),
+                                                                     abs(ahi[r, col]))
+            if mig > best:
+                best = mig
+                piv = r
+        if piv < 0:
+            return -np.inf, np.inf
+        if piv != col:
+            sign = -sign
+            for j in range(m):
+                t = alo[col, j]
+                alo[col, j] = alo[piv, j]
+                alo[piv, j] = t
+                t = ahi[col, j]
+                ahi[col, j] = ahi[piv, j]
+                ahi[piv, j] = t
+        plo, phi = alo[col, col], ahi[col, col]
+        dlo, dhi = i_mul(dlo, dhi, plo, phi)
+        for r in range(col + 1, m):
+            f_lo, f_hi = i_div(alo[r, col], ahi[r, col], plo, phi)
+            for j in range(col + 1, m):
+                p_lo, p_hi = i_mul(f_lo, f_hi, alo[col, j], ahi[col, j])
+                alo[r, j], ahi[r, j] = i_sub(alo[r, j], ahi[r, j], p_lo, p_hi)
+    if sign < 0:
+        return -dhi, -dlo
+    return dlo, dhi
+
+
+@kernel
+def interval_det(alo, ahi, dlo, dhi):
+    """det of interval matrices given row-major in columns (m*m, K): preconditioned by the
+    inverse Y of the midpoint matrix, det A = det(Y A) / det(Y), both by interval Gaussian
+    elimination (sound; tight when the boxes are small)."""
+    mm = alo.shape[0]
+    m = int(round(mm ** 0.5))
+    for k in prange(alo.shape[1]):
+        a = np.empty((m, m))
+        y = np.empty((m, m))
+        for i in range(m):
+            for j in range(m):
+                a[i, j] = 0.5 * alo[i * m + j, k] + 0.5 * ahi[i * m + j, k]
+        if not _inverse(a, y):
+            dlo[k], dhi[k] = -np.inf, np.inf
+            continue
+        ylo = np.empty((m, m))
+        yhi = np.empty((m, m))
+        blo = np.empty((m, m))
+        bhi = np.empty((m, m))
+        for i in range(m):
+            for j in range(m):
+                ylo[i, j] = y[i, j]
+                yhi[i, j] = y[i, j]
+                s_lo, s_hi = 0.0, 0.0
+                for l in range(m):
+                    p_lo, p_hi = i_mul(y[i, l], y[i, l], alo[l * m + j, k], ahi[l * m + j, k])
+                    s_lo, s_hi = i_add(s_lo, s_hi, p_lo, p_hi)
+                blo[i, j] = s_lo
+                bhi[i, j] = s_hi
+        n_lo, n_hi = _ival_det_inplace(blo, bhi, m)
+        d_lo, d_hi = _ival_det_inplace(ylo, yhi, m)
+        dlo[k], dhi[k] = i_div(n_lo, n_hi, d_lo, d_hi)

@@ -6,6 +6,8 @@ numpy evaluation of det A. Each robot test states its pose box and eps, and how 
 that the box boundary does not cut an aspect.
 """
 
+import os
+
 import numpy as np
 import pytest
 
@@ -333,6 +335,8 @@ def test_orthoglide_workspace_ppp():
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("INTERVALWS_SLOW"),
+                    reason="about 3 minutes of CPU; set INTERVALWS_SLOW=1 to run it")
 def test_rpr2prr_two_aspects():
     """RPR-2PRR (seed 000 design a = b = 1, l2 = l3 = 3), its pose box x in [-4, 4],
     y in [-3, 3], phi in [-pi, pi]; eps = 0.3, signs=True (about 200 s of CPU: marked slow).

@@ -187,3 +187,34 @@ def test_second_process_reuses_compiled_kernels(tmp_path):
         times.append(float(r.stdout.strip().splitlines()[-1]))
     first, second = times
     assert second < 0.5 * first and second < 5.0, times
+
+
+def test_large_determinant_enclosed_from_generated_entries():
+    """3-RPS: det A (7x7, ~4*10^5 operations expanded) is enclosed from the generated
+    enclosures of the entries of A by preconditioned interval Gaussian elimination."""
+    from intervalws.solve import interval_det
+    m = iw.load_model("3rps")
+    assert isinstance(m.det_A, sympy.Determinant)
+    V = list(m.pose) + list(m.joints)
+    f = IntervalFunction(list(m.A), V, mean_value=False)
+    rng = np.random.default_rng(0)
+    table = dict(m.bounds)
+    table.update(m.joint_limits)
+    lo = np.array([float(table[str(v)][0]) for v in V])
+    hi = np.array([float(table[str(v)][1]) for v in V])
+    n = 60
+    c = lo[:, None] + (hi - lo)[:, None] * rng.uniform(0, 1, (len(V), n))
+    for rel in (1e-4, 1e-2):
+        w = np.repeat((hi - lo)[:, None] * rel, n, axis=1)
+        alo, ahi, _ = f(c - w, c + w)
+        dlo, dhi = np.empty(n), np.empty(n)
+        interval_det(alo, ahi, dlo, dhi)
+        A = sympy.lambdify(V, m.A, "mpmath")
+        with mpmath.workdps(50):
+            for k in range(n):
+                for _ in range(3):
+                    p = rng.uniform(c[:, k] - w[:, k], c[:, k] + w[:, k])
+                    d = mpmath.det(mpmath.matrix(A(*[mpmath.mpf(float(v)) for v in p])))
+                    assert dlo[k] <= d <= dhi[k]
+        if rel == 1e-4:
+            assert np.mean((dlo > 0) | (dhi < 0)) > 0.9
