@@ -198,7 +198,8 @@ def _meta(model, kind, subs, eps, search):
     return dict(model=model.name, kind=kind, parameters={k: str(v) for k, v in
                                                           model.parameters.items()},
                 slice={str(k): str(v) for k, v in subs.items()}, search_domain=search,
-                eps_requested=[float(e) for e in np.atleast_1d(eps)])
+                eps_requested=({k: float(v) for k, v in eps.items()} if isinstance(eps, dict)
+                               else float(eps)))
 
 
 def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_boxes=None,
@@ -238,7 +239,7 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_box
     return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed, rel_scale=full,
                 periodic=[str(p) for p in pb.params if str(p) in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
-                meta=_meta(model, "workspace", subs, eps, "joint limits"))
+                meta=_meta(model, "workspace", subs, eps_in, "joint limits"))
 
 
 def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_boxes=None,
@@ -258,4 +259,4 @@ def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_b
     return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed, rel_scale=full,
                 periodic=[str(p) for p in pb.params if str(p) in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
-                meta=_meta(model, "joint space", subs, eps, "pose box"))
+                meta=_meta(model, "joint space", subs, eps_in, "pose box"))
