@@ -227,19 +227,9 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_box
     >>> import intervalws as iw
     >>> ws = iw.map_workspace("orthoglide", eps=0.5)        # doctest: +SKIP
     >>> sorted(ws.counts())                                  # doctest: +SKIP
-    [1, 2, 4, 8]
+    [0, 1]
     """
-    model = _as_model(model)
-    eps_in = eps
-    pb, (lo, hi), subs, fixed = ikp_problem(model, slice)
-    eps = _eps_vector(eps_in, [str(p) for p in pb.params if p not in subs])
-    _check_slice_in_bounds(model, subs, model.bounds)
-    full = hi - lo
-    lo, hi = _restrict([str(p) for p in pb.params if p not in subs], lo, hi, box)
-    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed, rel_scale=full,
-                periodic=[str(p) for p in pb.params if str(p) in model.periodic],
-                max_boxes=max_boxes, time_limit=time_limit, progress=progress,
-                meta=_meta(model, "workspace", subs, eps_in, "joint limits"))
+    return _map("workspace", model, eps, signs, slice, box, max_boxes, time_limit, progress)
 
 
 def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_boxes=None,
@@ -249,14 +239,25 @@ def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_b
     Same parameters as :func:`map_workspace`; ``slice`` fixes some joints, e.g.
     ``{"rho1": 14.98}`` for a 2-D section of the 3-RPR joint space.
     """
+    return _map("joint space", model, eps, signs, slice, box, max_boxes, time_limit,
+                progress)
+
+
+def _map(kind, model, eps, signs, slice_, box, max_boxes, time_limit, progress):
+    """The common body of map_workspace / map_joint_space."""
     model = _as_model(model)
-    eps_in = eps
-    pb, (lo, hi), subs, fixed = dkp_problem(model, slice)
-    eps = _eps_vector(eps_in, [str(p) for p in pb.params if p not in subs])
-    _check_slice_in_bounds(model, subs, model.joint_limits)
+    if kind == "workspace":
+        pb, (lo, hi), subs, fixed = ikp_problem(model, slice_)
+        table, search = model.bounds, "joint limits"
+    else:
+        pb, (lo, hi), subs, fixed = dkp_problem(model, slice_)
+        table, search = model.joint_limits, "pose box"
+    free = [str(p) for p in pb.params if p not in subs]
+    eps_vec = _eps_vector(eps, free)
+    _check_slice_in_bounds(model, subs, table)
     full = hi - lo
-    lo, hi = _restrict([str(p) for p in pb.params if p not in subs], lo, hi, box)
-    return pave(pb, lo, hi, eps, decide=_decide(signs), fixed=fixed, rel_scale=full,
-                periodic=[str(p) for p in pb.params if str(p) in model.periodic],
+    lo, hi = _restrict(free, lo, hi, box)
+    return pave(pb, lo, hi, eps_vec, decide=_decide(signs), fixed=fixed, rel_scale=full,
+                periodic=[p for p in free if p in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
-                meta=_meta(model, "joint space", subs, eps_in, "pose box"))
+                meta=_meta(model, kind, subs, eps, search))
