@@ -126,14 +126,7 @@ def ikp_problem(model, slice_=None):
     table.update(model.bounds)
     dom = _float_bounds([table[str(u)] for u in unknowns])
     eqs = list(model.equations)
-    key = ("ikp", model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
-           tuple(map(str, dom[1])))
-    if key not in _PROBLEMS:
-        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}))
-    pb = _PROBLEMS[key]
-    free = [p for p in params if p not in subs]
-    box = _float_bounds([model.bounds[str(p)] for p in free])
-    return pb, box, subs, _fixed(params, subs)
+    return _system("ikp", model, eqs, params, unknowns, dom, subs, model.bounds)
 
 
 def dkp_problem(model, slice_=None):
@@ -144,14 +137,19 @@ def dkp_problem(model, slice_=None):
     unknowns = list(model.pose) + list(model.passive)
     dom = _float_bounds([model.bounds[str(u)] for u in unknowns])
     eqs = list(model.equations) + list(model.constraints)
-    key = ("dkp", model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
+    return _system("dkp", model, eqs, params, unknowns, dom, subs, model.joint_limits)
+
+
+def _system(kind, model, eqs, params, unknowns, dom, subs, param_table):
+    """The (cached) System of a problem, the float box of its free parameters, the slice
+    substitutions and the fixed-parameter enclosures."""
+    key = (kind, model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
            tuple(map(str, dom[1])))
     if key not in _PROBLEMS:
         _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}))
-    pb = _PROBLEMS[key]
-    free = [q for q in params if q not in subs]
-    box = _float_bounds([model.joint_limits[str(q)] for q in free])
-    return pb, box, subs, _fixed(params, subs)
+    free = [p for p in params if p not in subs]
+    box = _float_bounds([param_table[str(p)] for p in free])
+    return _PROBLEMS[key], box, subs, _fixed(params, subs)
 
 
 def _check_slice_in_bounds(model, subs, table):
