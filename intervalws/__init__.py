@@ -17,6 +17,7 @@ from .maps import map_workspace, map_joint_space, resume
 from .connectivity import components
 from .aspects import aspects, basic_regions, uniqueness_domains, sheet_graph
 from .trajectory import check_trajectory, TrajectoryResult
+from .assembly import find_assembly_mode_path, AssemblyPath
 from .report import report
 
 __version__ = "0.1.0"
@@ -25,5 +26,5 @@ __all__ = [
     "ModelError", "Model", "load_model", "list_models", "Paving", "INSIDE", "OUTSIDE",
     "UNDECIDED", "PENDING", "map_workspace", "map_joint_space", "resume", "components",
     "aspects", "basic_regions", "uniqueness_domains", "sheet_graph", "check_trajectory",
-    "TrajectoryResult", "report", "__version__",
+    "TrajectoryResult", "find_assembly_mode_path", "AssemblyPath", "report", "__version__",
 ]

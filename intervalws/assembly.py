@@ -1,0 +1,663 @@
+"""Non-singular assembly-mode changing paths: a walk in the sheet graph of one aspect.
+
+A cuspidal robot can move from one direct-kinematics solution to another of the *same*
+joint values without crossing a parallel singularity (det A = 0): both solutions lie in one
+aspect. :func:`find_assembly_mode_path` looks for such a motion in a certified joint-space
+map and then proves it.
+
+1. **Solutions at the joint point.** The start and goal poses are refined by Newton and each
+   is enclosed in a box ``C`` that parametric Krawczyk proves to hold exactly one solution at
+   the joint point (and ``K ⊂ C`` containing it); det A is signed on ``K``. Two solutions
+   whose det A signs differ cannot be joined inside one aspect: det A is continuous along
+   any path of configurations, so it would vanish somewhere (the answer is then
+   ``found=False`` with that reason, not an exception).
+2. **Search.** In the joint-space paving (``map_joint_space(..., signs=["detA"])``) the
+   sheet of the box holding the joint point whose region contains a solution's ``K`` is that
+   solution's branch. A shortest chain of sheets linked by :func:`intervalws.sheet_graph`
+   edges (proved to be one branch, det A of one decided sign) joins the start sheet to the
+   goal sheet. Boxes without a certified count still carry their sheets, so the chain can
+   cross a fold curve on a branch that does not fold there. No chain: ``found=False``
+   ("at this resolution").
+3. **Polyline.** Joint point, centres of the shared faces of consecutive boxes of the chain,
+   joint point again (each segment lies in one box); straight shortcuts are taken while
+   they stay inside the chain's boxes.
+4. **Proof.** Each segment is a linear joint path ``q(t)``, ``t`` in ``[0, 1]``, followed by
+   certified continuation (:mod:`intervalws.trajectory`) from the configuration reached by
+   the previous one: the first sheet of the segment must contain the previous segment's end
+   enclosure (for the first segment: the start's ``K``), so the pieces form one continuous
+   branch. det A and det B are proved nonzero along it and the pose proved inside the pose
+   box, and :func:`intervalws.check_trajectory` (``joints=``, ``start=``) must say
+   "singularity-free" for the same segment. The end enclosure of the last segment must lie
+   in the goal's ``C`` (so it *is* the goal solution) and be disjoint from the start's ``C``
+   (so it is not the start). Only then is ``certified`` True.
+
+The paving only guides the search; the proof of step 4 does not depend on it.
+"""
+
+from dataclasses import dataclass, field
+import heapq
+import math
+
+import numpy as np
+import sympy
+
+__all__ = ["AssemblyPath", "DKPSolution", "find_assembly_mode_path"]
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass
+class DKPSolution:
+    """One direct-kinematics solution at the joint point, certified.
+
+    Attributes
+    ----------
+    pose : dict name -> float, Newton-refined values (midpoint of ``enclosure``)
+    enclosure : (lo, hi) arrays: holds the solution (Krawczyk image ``K``)
+    region : (lo, hi) arrays: proved to hold exactly this one solution at the joint point
+    sign : int, certified sign of det A at the solution (+1 / -1)
+    sheet : int, row of ``paving.sheets`` of this solution's branch over the box holding the
+        joint point, -1 when no sheet there holds it
+    """
+
+    pose: dict
+    enclosure: tuple
+    region: tuple
+    sign: int
+    sheet: int = -1
+
+    def __repr__(self):
+        p = ", ".join(f"{k}={v:.6g}" for k, v in self.pose.items())
+        return f"DKPSolution({p}; det A {'+' if self.sign > 0 else '-'}, sheet {self.sheet})"
+
+
+@dataclass
+class AssemblyPath:
+    """Result of :func:`find_assembly_mode_path`.
+
+    Attributes
+    ----------
+    found : bool, a chain of sheets of one aspect joins the start and the goal
+    reason : str, why not (or a one-line summary when found)
+    certified : bool, every segment proved singularity-free on one continuous branch that
+        starts at the start solution and ends at the goal solution (see the module
+        docstring); False when not proved (or ``certify=False``)
+    sign : int, det A sign of the aspect (0 when the two solutions differ in sign)
+    joints : dict, the joint point
+    start, goal : :class:`DKPSolution`
+    polyline : (k, n_joints) float array, vertices of the joint path (first and last row:
+        the joint point), columns in ``joint_names`` order
+    joint_names : list of str
+    sheets : (n,) int64, rows of ``paving.sheets`` along the chain
+    boxes : (n,) int64, their boxes
+    segments : list of TrajectoryResult, :func:`intervalws.check_trajectory` of each
+        segment (``t`` in [0, 1])
+    proofs : list of dict, per segment: the continuation's own verdict (``ok``, ``pieces``,
+        ``reason``) and the end enclosure ``end = (lo, hi)``
+    end : (lo, hi) or None, certified enclosure of the configuration reached at the end
+    paving : the joint-space Paving searched
+    """
+
+    found: bool
+    reason: str
+    certified: bool = False
+    sign: int = 0
+    joints: dict = field(default_factory=dict)
+    start: DKPSolution = None
+    goal: DKPSolution = None
+    polyline: np.ndarray = None
+    joint_names: list = field(default_factory=list)
+    sheets: np.ndarray = None
+    boxes: np.ndarray = None
+    segments: list = field(default_factory=list)
+    proofs: list = field(default_factory=list)
+    end: tuple = None
+    paving: object = field(default=None, repr=False)
+
+    def __repr__(self):
+        if not self.found:
+            return f"<AssemblyPath not found: {self.reason}>"
+        cert = "certified" if self.certified else "NOT certified"
+        return (f"<AssemblyPath {cert}: det A {'+' if self.sign > 0 else '-'}, "
+                f"{len(self.sheets)} sheets, {len(self.polyline) - 1} segments; "
+                f"{self.reason}>")
+
+
+# ---------------------------------------------------------------------------------------------
+# input
+# ---------------------------------------------------------------------------------------------
+
+def _exact(v, what):
+    """Exact rational value of a number or a decimal string (ValueError otherwise)."""
+    if isinstance(v, bool):
+        raise ValueError(f"{what} must be a number, got {v!r}")
+    if isinstance(v, (sympy.Rational,)):
+        return v
+    if isinstance(v, (int, np.integer)):
+        return sympy.Integer(int(v))
+    if isinstance(v, (float, np.floating)):
+        if not math.isfinite(float(v)):
+            raise ValueError(f"{what} must be finite, got {v!r}")
+        return sympy.Rational(repr(float(v)))
+    if isinstance(v, str):
+        try:
+            r = sympy.Rational(v.strip())
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} must be a number or a decimal string, got {v!r}") \
+                from None
+        return r
+    raise ValueError(f"{what} must be a number, got {type(v).__name__} {v!r}")
+
+
+def _joint_point(model, joints, paving):
+    names = list(model.joint_names)
+    if not isinstance(joints, dict):
+        raise ValueError(f"joints must be a dict of the joint values ({', '.join(names)}), "
+                         f"got {type(joints).__name__}")
+    unknown = [k for k in joints if k not in names]
+    if unknown:
+        raise ValueError(f"joints names {unknown[0]!r}, which is not a joint of {model.name} "
+                         f"(expected {names})")
+    missing = [n for n in names if n not in joints]
+    if missing:
+        raise ValueError(f"joints gives no value for {missing}")
+    q = {n: _exact(joints[n], f"joints[{n!r}]") for n in names}
+    sl = {k: sympy.Rational(v) for k, v in dict(paving.meta.get("slice", {})).items()}
+    for k, v in sl.items():
+        if q[k] != v:
+            raise ValueError(f"joints[{k!r}] = {float(q[k])} is not on the slice {k} = "
+                             f"{float(v)} of the joint-space map")
+    for i, n in enumerate(paving.variables):
+        lo, hi = paving.box_lo[i], paving.box_hi[i]
+        if not (lo <= float(q[n]) <= hi):
+            raise ValueError(f"the joint point {n} = {float(q[n])} lies outside the mapped "
+                             f"box [{lo}, {hi}] of {n}")
+    return q
+
+
+def _check_paving(model, paving, slice_):
+    meta = paving.meta or {}
+    if meta.get("kind") != "joint space":
+        raise ValueError("paving must be a joint-space map (map_joint_space), got kind "
+                         f"{meta.get('kind')!r}")
+    if meta.get("model") != model.name:
+        raise ValueError(f"paving is a map of {meta.get('model')!r}, not of {model.name!r}")
+    if "detA" not in paving.sheets or len(paving.sheets["box"]) == 0:
+        raise ValueError("paving has no sheets with det A signs: map it with "
+                         "signs=['detA'] (or signs=True)")
+    if slice_ is not None:
+        want = {k: sympy.Rational(str(v)) for k, v in dict(slice_).items()}
+        have = {k: sympy.Rational(v) for k, v in dict(meta.get("slice", {})).items()}
+        if want != have:
+            raise ValueError(f"slice {dict(slice_)} differs from the paving's slice "
+                             f"{dict(meta.get('slice', {}))}")
+
+
+# ---------------------------------------------------------------------------------------------
+# certified solutions at the joint point
+# ---------------------------------------------------------------------------------------------
+
+class _Point:
+    """The DKP at the joint point: Newton, Krawczyk, det A sign (trajectory kernels)."""
+
+    def __init__(self, model, q):
+        from .codegen import enclose_constant
+        from .trajectory import _kinematics
+        self.kin = _kinematics(model, "joints")
+        self.names = list(self.kin.U_names)
+        enc = [enclose_constant(q[n]) for n in model.joint_names]
+        self.dlo = np.array([e[0] for e in enc], float)[:, None]
+        self.dhi = np.array([e[1] for e in enc], float)[:, None]
+        self.d = 0.5 * self.dlo + 0.5 * self.dhi
+        pb = self.kin.problem
+        self.scale = 1.0 + np.abs(pb.domain_hi - pb.domain_lo)
+        self.periodic = np.array([n in set(model.periodic) for n in self.names], bool)
+        self.bounds = self.kin.limits
+
+    def newton(self, u):
+        x, ok, _ = self.kin.problem.newton(self.d, np.asarray(u, float)[:, None])
+        return x[:, 0], bool(ok[0])
+
+    def certify(self, x):
+        """(C, K, sign) for the float root x, or None."""
+        pb = self.kin.problem
+        for r in (1e-9, 1e-7, 1e-5, 1e-3):
+            rad = r * self.scale
+            clo, chi = x - rad, x + rad
+            st, klo, khi = pb.test(self.dlo, self.dhi, clo[:, None], chi[:, None])
+            if st[0] == 1:          # UNIQUE
+                klo, khi = klo[:, 0], khi[:, 0]
+                a_lo, a_hi, fl = self.kin.ext_mv(np.vstack([self.dlo, klo[:, None]]),
+                                                 np.vstack([self.dhi, khi[:, None]]))
+                sg = 0 if fl[0] != 0 else (1 if a_lo[0, 0] > 0 else (-1 if a_hi[0, 0] < 0
+                                                                     else 0))
+                return (clo, chi), (klo, khi), sg
+        return None
+
+    def wrap(self, x):
+        """Periodic coordinates moved into [lo, lo + 2 pi) of their bounds."""
+        x = np.array(x, float)
+        lo = self.bounds[0]
+        p = self.periodic
+        x[p] = lo[p] + np.mod(x[p] - lo[p], TWO_PI)
+        return x
+
+    def solution(self, pose, what):
+        """DKPSolution from a dict of pose values (ValueError when it is not a solution)."""
+        if not isinstance(pose, dict):
+            raise ValueError(f"{what} must be a dict of pose values ({', '.join(self.names)}) "
+                             f"or an index, got {type(pose).__name__}")
+        unknown = [k for k in pose if k not in self.names]
+        if unknown:
+            raise ValueError(f"{what} names {unknown[0]!r}, which is not a pose coordinate "
+                             f"(expected {self.names})")
+        missing = [n for n in self.names if n not in pose]
+        if missing:
+            raise ValueError(f"{what} gives no value for {missing}")
+        try:
+            u = np.array([float(pose[n]) for n in self.names])
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} values must be numbers") from None
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"{what} values must be finite")
+        x, ok = self.newton(u)
+        fmt = lambda v: "{" + ", ".join(f"{n}: {a:.9g}" for n, a in zip(self.names, v)) + "}"
+        if not ok or np.max(np.abs(x - u) / (1.0 + np.abs(u))) > 1e-6:
+            near = f" (Newton went to {fmt(x)})" if ok else ""
+            raise ValueError(f"{what} {fmt(u)} is not a DKP solution at the joint point"
+                             f"{near}")
+        x = self.wrap(x)
+        lo, hi = self.bounds
+        if np.any(x < lo) or np.any(x > hi):
+            raise ValueError(f"{what} {fmt(x)} lies outside the model's pose box")
+        return self._make(x, what)
+
+    def _make(self, x, what):
+        cert = self.certify(x)
+        if cert is None or cert[2] == 0:
+            raise ValueError(f"{what}: the solution at the joint point could not be "
+                             f"certified (det A may vanish there: a singular configuration)")
+        C, K, sg = cert
+        mid = 0.5 * K[0] + 0.5 * K[1]
+        return DKPSolution(pose=dict(zip(self.names, mid.tolist())), enclosure=K, region=C,
+                           sign=int(sg))
+
+
+def _shifts(periodic):
+    out = [np.zeros(periodic.size)]
+    for i in np.nonzero(periodic)[0]:
+        for s in (TWO_PI, -TWO_PI):
+            v = np.zeros(periodic.size)
+            v[i] = s
+            out.append(v)
+    return out
+
+
+def _inside(klo, khi, clo, chi, periodic):
+    """K ⊂ C up to 2 pi shifts of the periodic coordinates."""
+    return any(np.all((klo + s >= clo) & (khi + s <= chi)) for s in _shifts(periodic))
+
+
+def _disjoint(alo, ahi, blo, bhi, periodic):
+    return not any(np.all((alo + s <= bhi) & (ahi + s >= blo)) for s in _shifts(periodic))
+
+
+def _point_boxes(paving, p):
+    return np.nonzero(np.all((paving.lower <= p) & (paving.upper >= p), axis=1))[0]
+
+
+def _solutions_at(point, paving, p):
+    """Certified solutions at the joint point from the sheets of its box(es), sorted."""
+    sh = paving.sheets
+    boxes = _point_boxes(paving, p)
+    rows = np.nonzero(np.isin(sh["box"], boxes))[0]
+    sols = []
+    for s in rows:
+        x, ok = point.newton(0.5 * sh["klo"][s] + 0.5 * sh["khi"][s])
+        if not ok:
+            continue
+        try:
+            sol = point._make(point.wrap(x), "solution")
+        except ValueError:
+            continue
+        if any(not _disjoint(*sol.enclosure, *o.region, point.periodic) for o in sols):
+            continue
+        sols.append(sol)
+    sols.sort(key=lambda o: tuple(o.pose.values()))
+    return sols
+
+
+def _sheet_of(sol, paving, p, periodic):
+    """Row of the sheet over the joint point's box whose region holds the solution, or -1."""
+    sh = paving.sheets
+    for b in _point_boxes(paving, p):
+        for s in np.nonzero(sh["box"] == b)[0]:
+            if _inside(*sol.enclosure, sh["lo"][s], sh["hi"][s], periodic):
+                return int(s)
+    return -1
+
+
+# ---------------------------------------------------------------------------------------------
+# search
+# ---------------------------------------------------------------------------------------------
+
+def _dijkstra(n, ei, ej, w, src, goals):
+    """Shortest chain from ``src`` to any of ``goals`` (arrays of edges, weights)."""
+    ii = np.concatenate([ei, ej])
+    jj = np.concatenate([ej, ei])
+    ww = np.concatenate([w, w])
+    order = np.argsort(ii, kind="stable")
+    ii, jj, ww = ii[order], jj[order], ww[order]
+    start = np.searchsorted(ii, np.arange(n), side="left")
+    stop = np.searchsorted(ii, np.arange(n), side="right")
+    dist = np.full(n, np.inf)
+    prev = np.full(n, -1, np.int64)
+    dist[src] = 0.0
+    heap = [(0.0, int(src))]
+    goals = set(int(g) for g in goals)
+    reached = np.zeros(n, bool)
+    while heap:
+        d, u = heapq.heappop(heap)
+        if reached[u]:
+            continue
+        reached[u] = True
+        if u in goals:
+            path = [u]
+            while prev[path[-1]] >= 0:
+                path.append(int(prev[path[-1]]))
+            return path[::-1], reached
+        for k in range(start[u], stop[u]):
+            v = int(jj[k])
+            nd = d + ww[k]
+            if nd < dist[v]:
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+    return None, reached
+
+
+def _polyline(paving, boxes, p):
+    """Joint point, centres of the shared faces of consecutive boxes, joint point."""
+    pts = [np.asarray(p, float)]
+    for a, b in zip(boxes[:-1], boxes[1:]):
+        lo = np.maximum(paving.lower[a], paving.lower[b])
+        hi = np.minimum(paving.upper[a], paving.upper[b])
+        pts.append(0.5 * lo + 0.5 * hi)
+    pts.append(np.asarray(p, float))
+    return np.array(pts)
+
+
+def _shortcut(paving, boxes, pts):
+    """Greedy straight shortcuts. Segment k of ``pts`` lies in the chain's box k; a straight
+    segment from vertex i to vertex j is taken when, sampled finely, it walks through the
+    chain's boxes i, i+1, ..., j-1 in order (each sample in the current box or the next
+    one): it then follows the chain, never a short cut across it (the chain is a loop)."""
+    lo, hi = paving.lower[boxes], paving.upper[boxes]
+    wmin = float(np.min(hi - lo))
+
+    def inbox(q, k):
+        t = 1e-12 * (1.0 + np.abs(q))
+        return bool(np.all(q >= lo[k] - t) and np.all(q <= hi[k] + t))
+
+    def follows(i, j):
+        L = float(np.linalg.norm(pts[j] - pts[i]))
+        m = max(2, int(math.ceil(8 * L / max(wmin, 1e-300))))
+        c = i
+        for s in np.linspace(0.0, 1.0, m + 1)[1:]:
+            q = pts[i] + s * (pts[j] - pts[i])
+            while not inbox(q, c):
+                if c + 1 <= j - 1 and inbox(q, c + 1):
+                    c += 1
+                else:
+                    return False
+        while c < j - 1 and inbox(pts[j], c + 1):
+            c += 1
+        return c == j - 1
+
+    out = [0]
+    i = 0
+    n = len(pts) - 1
+    while i < n:
+        best = i + 1
+        for j in range(n, i + 1, -1):
+            if follows(i, j):
+                best = j
+                break
+        out.append(best)
+        i = best
+    return pts[out]
+
+
+# ---------------------------------------------------------------------------------------------
+# proof
+# ---------------------------------------------------------------------------------------------
+
+def _num(v):
+    """Exact decimal text of a float (or of an exact rational)."""
+    if isinstance(v, sympy.Rational):
+        return f"({v.p}/{v.q})"
+    return f"({repr(float(v))})"
+
+
+def _segment_spec(names, a, b):
+    return {n: f"{_num(x)} + ({_num(y)} - {_num(x)})*t" if x != y else _num(x)
+            for n, x, y in zip(names, a, b)}
+
+
+def _prove_segment(model, spec, k_prev, tol, max_pieces):
+    """Certified continuation of one joint segment from the root in ``k_prev`` at t = 0:
+    (ok, reason, end enclosure or None, pieces)."""
+    from .trajectory import _Path, _analyse, _kinematics, _parse_path, _point_k, _track
+    kin = _kinematics(model, "joints")
+    path = _Path(_parse_path(model, spec, list(model.joint_names), "joints"))
+    d0, bad = path.point(0.0)
+    if bad[0]:
+        return False, "path not defined at t = 0", None, 0
+    klo, khi = k_prev
+    x, ok, _ = kin.problem.newton(d0, (0.5 * klo + 0.5 * khi)[:, None])
+    if not ok[0]:
+        return False, "Newton failed at the segment start", None, 0
+
+    def check_start(br, clo, chi):
+        # the first sheet holds exactly one root for every joint value of its piece; the
+        # previous end root lies in k_prev, so k_prev ⊂ C makes it this sheet's root
+        return bool(np.all(klo >= clo) and np.all(khi <= chi))
+
+    br = _track(kin, path, 0.0, 1.0, x[:, 0], None, check_start, wm=None,
+                max_pieces=max_pieces)
+    if br.fail is not None or len(br.a) == 0 or br.b[-1] != 1.0:
+        why = br.fail[1] if br.fail is not None else "no piece"
+        return False, f"continuation stopped: {why}", None, len(br.a)
+    an = _analyse(br, tol, tol, max_items=max_pieces)
+    issues = [k for k in ("roots", "clusters", "crossings", "serial", "bad", "lim_viol",
+                          "lim_undec") if an[k]]
+    if an["truncated"]:
+        issues.append("truncated")
+    end = _point_k(br, 1.0)
+    if issues:
+        return False, "not proved singularity-free (" + ", ".join(issues) + ")", end, \
+            len(br.a)
+    return True, "singularity-free", end, len(br.a)
+
+
+def _certify(model, point, names, poly, start, goal, tol, max_pieces):
+    from .trajectory import check_trajectory
+    segments, proofs = [], []
+    k_prev = start.enclosure
+    ok_all = True
+    reason = ""
+    for a, b in zip(poly[:-1], poly[1:]):
+        spec = _segment_spec(names, a, b)
+        ok, why, end, pieces = _prove_segment(model, spec, k_prev, tol, max_pieces)
+        mid = 0.5 * k_prev[0] + 0.5 * k_prev[1]
+        res = check_trajectory(model, joints=spec, t=(0, 1),
+                               start=dict(zip(point.names, mid.tolist())), tol=tol,
+                               max_pieces=max_pieces)
+        segments.append(res)
+        proofs.append(dict(ok=ok, reason=why, pieces=pieces, end=end))
+        if not ok or res.singularity_free is not True:
+            ok_all = False
+            reason = (f"segment {len(segments) - 1} not certified: continuation: {why}; "
+                      f"check_trajectory: {res.verdict}")
+            break
+        k_prev = end
+    end = k_prev if ok_all else None
+    if ok_all:
+        if not _inside(*end, *goal.region, point.periodic):
+            ok_all, reason = False, "the end enclosure is not inside the goal's region"
+        elif not _disjoint(*end, *start.region, point.periodic):
+            ok_all, reason = False, "the end enclosure is not disjoint from the start's region"
+        else:
+            reason = ("certified: every segment singularity-free on one branch, end "
+                      "configuration proved to be the goal solution")
+    return ok_all, reason, segments, proofs, end
+
+
+# ---------------------------------------------------------------------------------------------
+# public entry point
+# ---------------------------------------------------------------------------------------------
+
+def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None, eps=0.05,
+                            paving=None, certify=True, simplify=True, tol=1e-6,
+                            max_pieces=200000):
+    """A non-singular path joining two DKP solutions of the same joint values.
+
+    Parameters
+    ----------
+    model : Model or str
+    joints : dict name -> number (or decimal string): the joint point, every joint of the
+        model (joints fixed by ``slice`` must have their slice value)
+    start, goal : dict of pose values of a DKP solution at ``joints`` (refined by Newton),
+        or an index into the certified solutions at ``joints`` (the sheets of the map's box
+        holding the point, sorted by their pose values in model order; incomplete when
+        that box's count is not certified)
+    slice, box, eps : the joint-space map to search (see
+        :func:`intervalws.map_joint_space`); ignored when ``paving`` is given
+    paving : an existing ``map_joint_space(..., signs=["detA"])`` result to search
+    certify : bool, prove the path (segments by :func:`intervalws.check_trajectory`)
+    simplify : bool, take straight shortcuts inside the chain's boxes (fewer segments)
+    tol : float, time tolerance of the segment checks (0 < tol <= 1e-6)
+    max_pieces : int, limit of the continuation per segment
+
+    Returns
+    -------
+    AssemblyPath
+        ``found=False`` with a ``reason`` when the solutions have opposite det A signs (no
+        path inside one aspect exists at all), when a solution has no certified sheet at
+        the joint point, or when no chain of sheets joins them at this resolution.
+
+    Raises
+    ------
+    ValueError
+        start equal to goal, a joint point outside the mapped box or off its slice, a pose
+        that is not a DKP solution at the joint point, an index out of range, a paving of
+        another model or without det A signs.
+
+    Examples
+    --------
+    >>> import intervalws as iw
+    >>> res = iw.find_assembly_mode_path(                              # doctest: +SKIP
+    ...     "3rpr", {"rho1": 14.98, "rho2": 16.6, "rho3": 28.6},
+    ...     start=1, goal=2, slice={"rho1": 14.98},
+    ...     box={"rho2": (15.0, 17.2), "rho3": (28.4, 30.6)}, eps=0.05)
+    >>> res.found, res.certified, res.sign                           # doctest: +SKIP
+    (True, True, 1)
+    >>> res.polyline.shape[1]                                        # doctest: +SKIP
+    3
+    """
+    from .maps import _as_model, map_joint_space
+    model = _as_model(model)
+    if paving is None:
+        if box is not None and not isinstance(box, dict):
+            raise ValueError(f"box must be a dict name -> (lo, hi), got {box!r}")
+        paving = map_joint_space(model, eps, signs=["detA"], slice=slice, box=box)
+    _check_paving(model, paving, slice)
+    q = _joint_point(model, joints, paving)
+    names = list(model.joint_names)
+    free = list(paving.variables)
+    p = np.array([float(q[n]) for n in free])
+    point = _Point(model, q)
+    periodic_u = [u for u in paving.unknowns if u in set(model.periodic)]
+
+    sols = None
+
+    def resolve(spec, what):
+        nonlocal sols
+        if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
+            if sols is None:
+                sols = _solutions_at(point, paving, p)
+            if not 0 <= int(spec) < len(sols):
+                raise ValueError(f"{what} = {spec} is not an index of the {len(sols)} "
+                                 f"certified solutions at the joint point")
+            return sols[int(spec)]
+        return point.solution(spec, what)
+
+    s0 = resolve(start, "start")
+    s1 = resolve(goal, "goal")
+    if not _disjoint(*s0.enclosure, *s1.region, point.periodic):
+        raise ValueError("start and goal are the same DKP solution")
+    s0.sheet = _sheet_of(s0, paving, p, point.periodic)
+    s1.sheet = _sheet_of(s1, paving, p, point.periodic)
+    res = AssemblyPath(found=False, reason="", joints={n: float(q[n]) for n in names},
+                       start=s0, goal=s1, joint_names=names, paving=paving)
+    if s0.sign != s1.sign:
+        res.reason = (f"start and goal have opposite det A signs ({s0.sign:+d} / "
+                      f"{s1.sign:+d}): det A is continuous along any motion, so every path "
+                      f"joining them crosses a parallel singularity (det A = 0); no path "
+                      f"exists inside one aspect")
+        return res
+    res.sign = s0.sign
+    for s, what in ((s0, "start"), (s1, "goal")):
+        if s.sheet < 0:
+            res.reason = (f"the {what} solution has no certified sheet over the map's box "
+                          f"holding the joint point (refine eps or move the joint point)")
+            return res
+    g = _sheet_graph(paving, model, periodic_u)
+    box_of = np.asarray(paving.sheets["box"], np.int64)
+    centre = 0.5 * paving.lower + 0.5 * paving.upper
+    w = np.linalg.norm(centre[box_of[g.edge_i]] - centre[box_of[g.edge_j]], axis=1)
+    chain, reached = _dijkstra(g.n, g.edge_i, g.edge_j, w, s0.sheet, [s1.sheet])
+    if chain is None:
+        nb = np.unique(box_of[reached]).size
+        res.reason = (f"no chain of sheets proved to be one branch (det A {s0.sign:+d}) joins "
+                      f"the start to the goal in this map (eps {paving.meta.get('eps')}): "
+                      f"the start's component has {int(reached.sum())} sheets over {nb} "
+                      f"boxes")
+        return res
+    chain = np.asarray(chain, np.int64)
+    boxes = box_of[chain]
+    pts = _polyline(paving, boxes, p)
+    if simplify:
+        pts = _shortcut(paving, boxes, pts)
+    # full joint vectors (slice joints constant); end points exactly the joint point
+    poly = np.empty((len(pts), len(names)))
+    exact_rows = []
+    for k, row in enumerate(pts):
+        full = []
+        for j, n in enumerate(names):
+            if n in free:
+                v = row[free.index(n)]
+                full.append(q[n] if k in (0, len(pts) - 1) else float(v))
+            else:
+                full.append(q[n])
+        exact_rows.append(full)
+        poly[k] = [float(v) for v in full]
+    res.found = True
+    res.sheets, res.boxes, res.polyline = chain, boxes, poly
+    res.reason = (f"chain of {len(chain)} sheets over {np.unique(boxes).size} boxes, "
+                  f"{len(poly) - 1} segments")
+    if certify:
+        ok, why, segs, proofs, end = _certify(model, point, names, exact_rows, s0, s1, tol,
+                                              max_pieces)
+        res.certified, res.segments, res.proofs, res.end = ok, segs, proofs, end
+        res.reason = res.reason + "; " + why
+    return res
+
+
+def _sheet_graph(paving, model, periodic_u):
+    from .aspects import sheet_graph
+    g = getattr(paving, "_assembly_graph", None)
+    if g is None:
+        g = sheet_graph(paving, by=("detA",), periodic_unknowns=periodic_u, model=model)
+        paving._assembly_graph = g
+    return g
