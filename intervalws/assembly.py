@@ -303,7 +303,9 @@ def _disjoint(alo, ahi, blo, bhi, periodic):
 
 
 def _point_boxes(paving, p):
-    return np.nonzero(np.all((paving.lower <= p) & (paving.upper >= p), axis=1))[0]
+    """Boxes holding the joint point (``p`` = (lo, hi) enclosures of its free joints)."""
+    lo, hi = p
+    return np.nonzero(np.all((paving.lower <= lo) & (paving.upper >= hi), axis=1))[0]
 
 
 def _solutions_at(point, paving, p):
@@ -555,15 +557,21 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
 
     Examples
     --------
+    The cusp (16.03, 29.57) of the slice rho1 = 14.98 of the default 3-RPR; at the joint
+    point below, in its wedge, the certified solutions sorted by x are (10.21, 10.96, 0.060)
+    and (14.156, -4.900, -0.082) (det A > 0) and two with det A < 0 (the map takes about
+    5 minutes of CPU):
+
     >>> import intervalws as iw
     >>> res = iw.find_assembly_mode_path(                              # doctest: +SKIP
-    ...     "3rpr", {"rho1": 14.98, "rho2": 16.6, "rho3": 28.6},
-    ...     start=1, goal=2, slice={"rho1": 14.98},
-    ...     box={"rho2": (15.0, 17.2), "rho3": (28.4, 30.6)}, eps=0.05)
+    ...     "3rpr", {"rho1": 14.98, "rho2": 16.48, "rho3": 28.67}, start=2, goal=0,
+    ...     slice={"rho1": 14.98}, box={"rho2": (15.5, 16.7), "rho3": (28.5, 30.4)},
+    ...     eps=0.025)
     >>> res.found, res.certified, res.sign                           # doctest: +SKIP
     (True, True, 1)
-    >>> res.polyline.shape[1]                                        # doctest: +SKIP
-    3
+    >>> iw.find_assembly_mode_path("3rpr", res.joints, start=2, goal=1,  # doctest: +SKIP
+    ...                            paving=res.paving).reason
+    'start and goal have opposite det A signs (+1 / -1): ...'
     """
     from .maps import _as_model, map_joint_space
     model = _as_model(model)
@@ -575,8 +583,10 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     q = _joint_point(model, joints, paving)
     names = list(model.joint_names)
     free = list(paving.variables)
-    p = np.array([float(q[n]) for n in free])
     point = _Point(model, q)
+    jn = list(model.joint_names)
+    pe = (point.dlo[[jn.index(n) for n in free], 0], point.dhi[[jn.index(n) for n in free], 0])
+    p = np.array([float(q[n]) for n in free])
     periodic_u = [u for u in paving.unknowns if u in set(model.periodic)]
 
     sols = None
@@ -585,7 +595,7 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
         nonlocal sols
         if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
             if sols is None:
-                sols = _solutions_at(point, paving, p)
+                sols = _solutions_at(point, paving, pe)
             if not 0 <= int(spec) < len(sols):
                 raise ValueError(f"{what} = {spec} is not an index of the {len(sols)} "
                                  f"certified solutions at the joint point")
@@ -596,8 +606,8 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     s1 = resolve(goal, "goal")
     if not _disjoint(*s0.enclosure, *s1.region, point.periodic):
         raise ValueError("start and goal are the same DKP solution")
-    s0.sheet = _sheet_of(s0, paving, p, point.periodic)
-    s1.sheet = _sheet_of(s1, paving, p, point.periodic)
+    s0.sheet = _sheet_of(s0, paving, pe, point.periodic)
+    s1.sheet = _sheet_of(s1, paving, pe, point.periodic)
     res = AssemblyPath(found=False, reason="", joints={n: float(q[n]) for n in names},
                        start=s0, goal=s1, joint_names=names, paving=paving)
     if s0.sign != s1.sign:
