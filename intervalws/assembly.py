@@ -565,7 +565,7 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     >>> import intervalws as iw
     >>> res = iw.find_assembly_mode_path(                              # doctest: +SKIP
     ...     "3rpr", {"rho1": 14.98, "rho2": 16.48, "rho3": 28.67}, start=2, goal=0,
-    ...     slice={"rho1": 14.98}, box={"rho2": (15.5, 16.7), "rho3": (28.5, 30.4)},
+    ...     slice={"rho1": 14.98}, box={"rho2": (15.2, 16.9), "rho3": (28.6, 30.3)},
     ...     eps=0.025)
     >>> res.found, res.certified, res.sign                           # doctest: +SKIP
     (True, True, 1)

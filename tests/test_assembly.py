@@ -147,16 +147,18 @@ def _joints(p):
 # the map of the region of interest
 # ----------------------------------------------------------------------------------------
 
-# A box around the cusp (16.03, 29.57): 0.5 to 1 of room on every side. Near the cusp the
+# A box around the cusp (16.03, 29.57): 0.7 to 0.9 of room on every side. Near the cusp the
 # branch that survives outside the wedge is badly conditioned (|dX/drho| ~ 8 / distance
 # behind the tip, by the oracle), and Krawczyk needs joint boxes of about 0.015 there to
-# prove its sheet: eps = 0.025 (boxes of 0.019). Mapping this box costs about 285 s of CPU
+# prove its sheet. With eps = 0.025 the 1.7 x 1.7 box is split into cells of 1.7 / 128 =
+# 0.0133 (measured: with a 1.2-wide box, cells of 0.019, the surviving branch has no sheet
+# on a band behind the tip and no chain exists). Mapping this box costs about 285 s of CPU
 # (measured, one thread), too much for the test budget, so the map is stored in tests/data,
 # made by exactly this call (``map_joint_space(model, eps=EPS, slice=SLICE, box=BOX,
-# signs=["detA"])``); INTERVALWS_SLOW=1 recomputes it. The proof of the path does not
-# depend on the stored map: it only guides the search (see intervalws.assembly).
+# signs=["detA"])``, 6000 boxes); INTERVALWS_SLOW=1 recomputes it. The proof of the path
+# does not depend on the stored map: it only guides the search (see intervalws.assembly).
 SLICE = {"rho1": RHO1}
-BOX = {"rho2": (15.5, 16.7), "rho3": (28.5, 30.4)}
+BOX = {"rho2": (15.2, 16.9), "rho3": (28.6, 30.3)}
 EPS = 0.025
 STORED = os.path.join(HERE, "data", "rpr3_cusp_slice_paving.npz")
 
@@ -252,15 +254,16 @@ def test_assembly_mode_change_certified(found, setup, cusp, paving):
     assert res.joint_names == ["rho1", "rho2", "rho3"]
     assert np.all(poly[:, 0] == RHO1)
     assert poly[0].tolist() == [RHO1, *p] and poly[-1].tolist() == [RHO1, *p]
-    assert abs(round(_winding(poly[:, 1:], cusp[:2])) ) == 1
-    assert abs(_winding(poly[:, 1:], cusp[:2]) - round(_winding(poly[:, 1:], cusp[:2]))) < 1e-9
+    wind = _winding(poly[:, 1:], cusp[:2])
+    assert abs(round(wind)) == 1 and abs(wind - round(wind)) < 1e-9
     # every segment proved singularity-free by check_trajectory, on one chained branch
     assert len(res.segments) == len(poly) - 1 == len(res.proofs)
     assert all(s.singularity_free is True for s in res.segments)
     assert all(s.kind == "joints" and s.within_limits is True for s in res.segments)
     assert all(pr["ok"] for pr in res.proofs)
-    # the sheets of the chain: det A > 0, consecutive boxes face-adjacent
+    # the sheets of the chain: det A > 0, from the start's sheet to the goal's
     assert np.all(paving.sheets["detA"][res.sheets] == 1)
+    assert res.sheets[0] == res.start.sheet and res.sheets[-1] == res.goal.sheet
     # the certified enclosures hold the oracle's solutions (50-digit FLINT/mpmath)
     start, goal = setup["pos"]
     assert _holds(res.start.enclosure, start) and _holds(res.goal.enclosure, goal)
