@@ -105,6 +105,13 @@ def _cross(order, start, stop, a, b):
     return order[start[a[e]] + ia], order[start[b[e]] + ib], e
 
 
+def _periodic_names(paving, periodic_unknowns):
+    """The periodic unknowns asked for, or (None) those the map solved modulo 2 pi."""
+    if periodic_unknowns is None:
+        return list((paving.meta or {}).get("periodic_unknowns", []))
+    return list(periodic_unknowns)
+
+
 def _shifts(unknowns, periodic_unknowns):
     """(T, m) shifts of the unknowns to try (0 and +-2 pi on each periodic unknown)."""
     m = len(unknowns)
@@ -118,18 +125,25 @@ def _shifts(unknowns, periodic_unknowns):
     return np.array(shifts)
 
 
+# slack of the comparisons of shifted enclosures (float 2 pi and the float sums are within
+# 1e-15 of the exact values for the magnitudes met here)
+_SHIFT_TOL = 1e-9
+
+
 def _contained(klo, khi, lo, hi, shifts):
     """K ⊂ C up to one of the shifts (rows of (P, m) arrays)."""
     res = np.zeros(klo.shape[0], bool)
     for s in shifts:
-        res |= np.all((klo + s >= lo) & (khi + s <= hi), axis=1)
+        tol = np.where(s != 0, _SHIFT_TOL, 0.0)
+        res |= np.all((klo + s - tol >= lo) & (khi + s + tol <= hi), axis=1)
     return res
 
 
 def _overlap(alo, ahi, blo, bhi, shifts):
     res = np.zeros(alo.shape[0], bool)
     for s in shifts:
-        res |= np.all((alo + s <= bhi) & (ahi + s >= blo), axis=1)
+        tol = np.where(s != 0, _SHIFT_TOL, 0.0)
+        res |= np.all((alo + s - tol <= bhi) & (ahi + s + tol >= blo), axis=1)
     return res
 
 
@@ -187,7 +201,7 @@ class SheetGraph:
             np.zeros((0, 2), np.int64)
 
 
-def sheet_graph(paving, by=("detA",), periodic_unknowns=(), model=None):
+def sheet_graph(paving, by=("detA",), periodic_unknowns=None, model=None):
     """Graph of the sheets of ``paving`` linked when proved to be one branch.
 
     Parameters
@@ -195,7 +209,8 @@ def sheet_graph(paving, by=("detA",), periodic_unknowns=(), model=None):
     paving : Paving with sheets (a map made with ``signs=["detA"]`` or ``signs=True``)
     by : tuple among ``"detA"``, ``"detB"``, ``"mode"``: signs that must agree on an edge
     periodic_unknowns : names of sheet coordinates (``paving.unknowns``) that are angles:
-        enclosures are also compared shifted by +-2 pi
+        enclosures are also compared shifted by +-2 pi. None (default): the unknowns that
+        the map solved modulo 2 pi (``paving.meta["periodic_unknowns"]``)
     model : Model or name, optional. Pairs that the stored enclosures cannot decide are then
         re-proved on their shared face (Krawczyk over the face and U = C ∩ C'). With None the
         built-in model named in ``paving.meta`` is used when its parameters match.
@@ -230,6 +245,7 @@ def sheet_graph(paving, by=("detA",), periodic_unknowns=(), model=None):
         bi, bj = e0, e0
     order, start, stop = _box_ranges(box, N)
     si, sj, _ = _cross(order, start, stop, bi, bj)
+    periodic_unknowns = _periodic_names(paving, periodic_unknowns)
     shifts = _shifts(list(paving.unknowns), periodic_unknowns)
     C_lo, C_hi = np.asarray(sh["lo"], float), np.asarray(sh["hi"], float)
     K_lo, K_hi = np.asarray(sh["klo"], float), np.asarray(sh["khi"], float)
@@ -242,8 +258,10 @@ def sheet_graph(paving, by=("detA",), periodic_unknowns=(), model=None):
     problem = _resolve_problem(paving, model) if maybe.any() else None
     if problem is not None:
         cand = np.nonzero(maybe)[0]
+        c2lo, c2hi = _align(C_lo[si[cand]], C_hi[si[cand]], C_lo[sj[cand]], C_hi[sj[cand]],
+                            list(paving.unknowns), periodic_unknowns)
         ok = _face_verify(paving, problem, box[si[cand]], box[sj[cand]], C_lo[si[cand]],
-                          C_hi[si[cand]], C_lo[sj[cand]], C_hi[sj[cand]])
+                          C_hi[si[cand]], c2lo, c2hi)
         same[cand[ok]] = True
         maybe[cand[ok]] = False
         n_verified = int(ok.sum())
@@ -264,6 +282,21 @@ def sheet_graph(paving, by=("detA",), periodic_unknowns=(), model=None):
     g._sheet_box = box
     g.verified_on_faces = n_verified
     return g
+
+
+def _align(alo, ahi, blo, bhi, unknowns, periodic_unknowns):
+    """Shift the boxes b by the multiple of 2 pi (per periodic unknown) that brings their
+    centres nearest to those of the boxes a. A shifted box holds the shifted solutions, so
+    the face proofs may compare it with a directly; the float shift is rounded outward."""
+    blo, bhi = blo.copy(), bhi.copy()
+    for i, u in enumerate(unknowns):
+        if u not in set(periodic_unknowns):
+            continue
+        k = np.round(((alo[:, i] + ahi[:, i]) - (blo[:, i] + bhi[:, i])) / (2 * TWO_PI))
+        s = k * TWO_PI
+        blo[:, i] = np.where(k != 0, blo[:, i] + s + _SHIFT_TOL, blo[:, i])
+        bhi[:, i] = np.where(k != 0, bhi[:, i] + s - _SHIFT_TOL, bhi[:, i])
+    return blo, bhi
 
 
 def _resolve_problem(paving, model):
@@ -412,14 +445,14 @@ class AspectList(list):
                      group=a.group) for a in self]
 
 
-def aspect_labels(paving, by=("detA",), graph=None, periodic_unknowns=(), model=None):
+def aspect_labels(paving, by=("detA",), graph=None, periodic_unknowns=None, model=None):
     """Aspect label of every sheet (rows of ``paving.sheets``), -1 for sheets with an
     undecided sign. Labels follow the order of :func:`aspects`."""
     return aspects(paving, by=by, graph=graph, periodic_unknowns=periodic_unknowns,
                    model=model).labels
 
 
-def aspects(paving, by=("detA",), graph=None, periodic_unknowns=(), model=None):
+def aspects(paving, by=("detA",), graph=None, periodic_unknowns=None, model=None):
     """Aspects (``by=("detA",)``) or generalized aspects (``by=("detA", "mode")`` or
     ``("detA", "detB")``) of a paving with sheets.
 
@@ -525,12 +558,18 @@ def _connect_through_undecided(paving, g, labels, out):
     tc = np.concatenate(tc)
     touched = np.zeros(k, bool)
     touched[ta] = True
-    # union aspects touching a common cluster and those linked by ambiguous pairs
+    # only components of the same signs can be one aspect
+    ids = {}
+    keyid = np.array([ids.setdefault((a.sign, a.mode), len(ids)) for a in out], np.int64)
+    # union aspects of the same signs touching a common cluster (runs of equal (cluster,
+    # signs): a cluster touched by aspects of several signs joins each sign's aspects
+    # among themselves), and those linked by ambiguous pairs
     ai, aj = [], []
     if ta.size:
-        o = np.lexsort((ta, tc))
-        ta_s, tc_s = ta[o], tc[o]
-        first = np.r_[True, tc_s[1:] != tc_s[:-1]]
+        kt = keyid[ta]
+        o = np.lexsort((ta, kt, tc))
+        ta_s, tc_s, kt_s = ta[o], tc[o], kt[o]
+        first = np.r_[True, (tc_s[1:] != tc_s[:-1]) | (kt_s[1:] != kt_s[:-1])]
         head = np.maximum.accumulate(np.where(first, np.arange(ta_s.size), 0))
         ai.append(ta_s[head])
         aj.append(ta_s)
@@ -539,9 +578,6 @@ def _connect_through_undecided(paving, g, labels, out):
     aj.append(lab[g.ambiguous_j[amb]])
     ai = np.concatenate(ai) if ai else np.zeros(0, np.int64)
     aj = np.concatenate(aj) if aj else np.zeros(0, np.int64)
-    # only components of the same signs can be one aspect
-    ids = {}
-    keyid = np.array([ids.setdefault((a.sign, a.mode), len(ids)) for a in out], np.int64)
     keep = keyid[ai] == keyid[aj] if ai.size else np.zeros(0, bool)
     ai, aj = ai[keep], aj[keep]
     groups = union_find_components(k, ai, aj) if k else np.zeros(0, np.int64)

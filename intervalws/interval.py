@@ -45,7 +45,7 @@ __all__ = [
 
 _REL = 2.0 ** -51          # widening of every computed bound (>= 1 ulp)
 _REL_ELEM = 2.0 ** -48     # elementary functions: several ulps
-_TINY = 1e-300
+_TINY = 1e-290            # _TINY * _REL is a normal number: no subnormal (slow) bounds
 _MAX = 1.7976931348623157e308
 _INF = math.inf
 _TWO_PI = 6.283185307179586

@@ -126,7 +126,8 @@ def ikp_problem(model, slice_=None):
     table.update(model.bounds)
     dom = _float_bounds([table[str(u)] for u in unknowns])
     eqs = list(model.equations)
-    return _system("ikp", model, eqs, params, unknowns, dom, subs, model.bounds)
+    return _system("ikp", model, eqs, params, unknowns, dom, subs, model.bounds,
+                   _full_circles(model, unknowns, table))
 
 
 def dkp_problem(model, slice_=None):
@@ -137,16 +138,32 @@ def dkp_problem(model, slice_=None):
     unknowns = list(model.pose) + list(model.passive)
     dom = _float_bounds([model.bounds[str(u)] for u in unknowns])
     eqs = list(model.equations) + list(model.constraints)
-    return _system("dkp", model, eqs, params, unknowns, dom, subs, model.joint_limits)
+    return _system("dkp", model, eqs, params, unknowns, dom, subs, model.joint_limits,
+                   _full_circles(model, unknowns, model.bounds))
 
 
-def _system(kind, model, eqs, params, unknowns, dom, subs, param_table):
+def _full_circles(model, unknowns, table):
+    """Names of the periodic unknowns whose range is exactly one period (the whole circle):
+    the solver counts their solutions modulo 2 pi. A narrower range of an angle is a real
+    limit and stays a plain bound."""
+    out = []
+    for u in unknowns:
+        name = str(u)
+        if name in model.periodic:
+            lo, hi = table[name]
+            if sympy.simplify(sympy.sympify(hi) - sympy.sympify(lo) - 2 * sympy.pi) == 0:
+                out.append(name)
+    return tuple(out)
+
+
+def _system(kind, model, eqs, params, unknowns, dom, subs, param_table, periodic=()):
     """The (cached) System of a problem, the float box of its free parameters, the slice
     substitutions and the fixed-parameter enclosures."""
     key = (kind, model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
-           tuple(map(str, dom[1])))
+           tuple(map(str, dom[1])), periodic)
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}))
+        _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}),
+                                periodic=periodic)
     free = [p for p in params if p not in subs]
     box = _float_bounds([param_table[str(p)] for p in free])
     return _PROBLEMS[key], box, subs, _fixed(params, subs)
@@ -192,9 +209,10 @@ def _decide(signs):
     return dec
 
 
-def _meta(model, kind, subs, eps, search):
+def _meta(model, kind, subs, eps, search, periodic_unknowns=()):
     return dict(model=model.name, kind=kind, parameters={k: str(v) for k, v in
                                                           model.parameters.items()},
+                periodic_unknowns=list(periodic_unknowns),
                 slice={str(k): str(v) for k, v in subs.items()}, search_domain=search,
                 eps_requested=({k: float(v) for k, v in eps.items()} if isinstance(eps, dict)
                                else float(eps)))
@@ -258,4 +276,4 @@ def _map(kind, model, eps, signs, slice_, box, max_boxes, time_limit, progress):
     return pave(pb, lo, hi, eps_vec, decide=_decide(signs), fixed=fixed, rel_scale=full,
                 periodic=[p for p in free if p in model.periodic],
                 max_boxes=max_boxes, time_limit=time_limit, progress=progress,
-                meta=_meta(model, kind, subs, eps, search))
+                meta=_meta(model, kind, subs, eps, search, pb.periodic_unknowns))

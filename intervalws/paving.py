@@ -336,6 +336,9 @@ class _Run:
         npd = np.where(nonzero, npd, 0)
         sh_owner, sh_lo, sh_hi, sh_klo, sh_khi = product_sheets(
             state, B, [ix for _, ix in pb.blocks], pb.m)
+        if hasattr(pb, "complete_sheets"):  # unknowns eliminated from the blocks
+            sh_lo, sh_hi, sh_klo, sh_khi = pb.complete_sheets(
+                plo[:, sh_owner], phi[:, sh_owner], sh_lo, sh_hi, sh_klo, sh_khi)
         S = sh_owner.size
         signs = {}
         if S:

@@ -201,6 +201,69 @@ class Kernels:
         self.point = FloatFunction(list(equations) + list(ju) + list(jp), V)
 
 
+# periodic unknowns whose domain is the whole circle are searched on the circle widened by
+# this margin on each side: a root near +-pi then has a representative well inside the
+# search box, and two representatives of one solution are merged (see ``Problem``)
+PERIODIC_MARGIN = np.pi / 16
+
+
+def check_periodic(equations, unknowns, periodic):
+    """The indices of ``unknowns`` listed in ``periodic``, after checking that every equation
+    is invariant under ``u -> u + 2 pi`` (raises ValueError otherwise)."""
+    names = {str(p) for p in periodic}
+    idx = [i for i, u in enumerate(unknowns) if str(u) in names]
+    for i in idx:
+        u = unknowns[i]
+        for e in equations:
+            d = sympy.sympify(e).subs(u, u + 2 * sympy.pi) - e
+            if d != 0 and sympy.simplify(sympy.expand_trig(d)) != 0:
+                raise ValueError(f"{u} is declared periodic but the equation {e} is not "
+                                 f"2 pi-periodic in it")
+    return idx
+
+
+def _linear_projections(equations, unknowns):
+    """(equation, unknown, expression) for every unknown that an equation holds linearly with
+    a constant nonzero coefficient c: ``e = c u + r`` (r free of u) gives ``u = -r / c``."""
+    out = []
+    for i, e in enumerate(equations):
+        for j, u in enumerate(unknowns):
+            c = sympy.diff(e, u)
+            if c.free_symbols or not c.is_number or c == 0:
+                continue
+            r = sympy.expand(e - c * u)
+            if u in r.free_symbols:
+                continue
+            out.append((i, j, -r / c))
+    return out
+
+
+def _explicit_chain(projections, m, allowed=None):
+    """Unknowns that a chain of projections determines from the parameters and the free
+    unknowns. ``projections``: (equation, unknown, set of the unknowns its expression
+    uses). Unknowns without a projection (or not ``allowed``) are free; an unknown becomes
+    explicit when its expression uses only free and already explicit unknowns (an acyclic
+    chain, one equation per explicit unknown). Returns the (equation, unknown) pairs in
+    the order of the chain; empty when no unknown would stay free."""
+    allowed = set(range(m)) if allowed is None else set(allowed)
+    projections = [p for p in projections if p[1] in allowed]
+    has = {j for _, j, _ in projections}
+    free = {j for j in range(m) if j not in has}
+    explicit, used, order = set(), set(), []
+    changed = True
+    while changed:
+        changed = False
+        for i, j, deps in projections:
+            if i in used or j in explicit:
+                continue
+            if deps - {j} <= free | explicit:
+                explicit.add(j)
+                used.add(i)
+                order.append((i, j))
+                changed = True
+    return order if len(explicit) < m else []
+
+
 class Problem:
     """A square system ``G(P, U) = 0`` with its generated kernels.
 
@@ -211,10 +274,21 @@ class Problem:
     unknowns : list of sympy Symbols (m unknowns U)
     domain : (lo, hi) float arrays of shape (m,): the search box of U
     extras : dict name -> list of sympy expressions evaluated on sheets (e.g. det A, det B)
+    periodic : names of unknowns that are angles whose ``domain`` is the whole circle (the
+        equations must be 2 pi-periodic in them). They are searched on the domain widened by
+        ``PERIODIC_MARGIN`` on each side, and solutions are counted modulo 2 pi: a sheet is
+        accepted only when it is proved distinct from the others also after a shift by
+        +-2 pi, and a pending box inside a sheet shifted by +-2 pi is dropped (its roots are
+        that sheet's solution). Sheet enclosures of these unknowns may then lie up to the
+        margin beyond the circle: read them modulo 2 pi.
+
+    Unknowns that an equation holds linearly with a constant coefficient (``u = -r / c``) are
+    contracted by that projection before each test (a cheap constraint propagation: explicit
+    passive joints and coordinates then cost no bisection).
     """
 
     def __init__(self, equations, params, unknowns, domain, extras=None, periodic=(),
-                 kernels=None, rows=None, cols=None, fill=None):
+                 kernels=None, rows=None, cols=None, fill=None, guards=()):
         self.equations = [sympy.sympify(e) for e in equations]
         self.params = list(params)
         self.unknowns = list(unknowns)
@@ -223,8 +297,17 @@ class Problem:
             raise ValueError(f"{len(self.equations)} equations for {m} unknowns")
         self.m = m
         self.dp = len(self.params)
-        self.domain_lo = np.asarray(domain[0], dtype=float)
-        self.domain_hi = np.asarray(domain[1], dtype=float)
+        self.domain_lo = np.array(domain[0], dtype=float)
+        self.domain_hi = np.array(domain[1], dtype=float)
+        self.period = np.zeros(m)
+        for i in check_periodic(self.equations, self.unknowns, periodic):
+            if not self.domain_hi[i] - self.domain_lo[i] >= 2 * np.pi:
+                raise ValueError(f"periodic unknown {self.unknowns[i]}: the domain "
+                                 f"[{self.domain_lo[i]}, {self.domain_hi[i]}] is not the "
+                                 f"whole circle")
+            self.period[i] = 2 * np.pi
+            self.domain_lo[i] -= PERIODIC_MARGIN
+            self.domain_hi[i] += PERIODIC_MARGIN
         # the kernels may belong to a larger system of which this problem is a block:
         # its equations are rows ``rows`` and its unknowns columns ``cols`` of that system,
         # the other unknowns being held at ``fill`` (the block's equations do not use them)
@@ -241,6 +324,43 @@ class Problem:
         self.extras = {}
         for name, exprs in (extras or {}).items():
             self.extras[name] = IntervalFunction(list(exprs), V, mean_value=True)
+        proj = _linear_projections(self.equations, self.unknowns) if m > 1 else []
+        self._proj_cols = np.array([j for _, j, _ in proj], dtype=np.int64)
+        self._proj = IntervalFunction([r for _, _, r in proj], V) if proj else None
+        # unknowns given explicitly by a chain of projections from the free ones are not
+        # bisected (the projections contract them): weight 0 in the choice of the split
+        deps = [(i, j, {k for k, u in enumerate(self.unknowns) if u in r.free_symbols})
+                for i, j, r in proj]
+        self.split_weight = np.ones(m)
+        for _, j in _explicit_chain(deps, m):
+            self.split_weight[j] = 0.0
+        # guards: expressions of (P, U) that every counted solution keeps within bounds
+        # (the bounds of unknowns eliminated by a reduced system, see ``System``)
+        self._guard = None
+        if guards:
+            self._guard = IntervalFunction([g for g, _, _ in guards], V)
+            self._guard_lo = np.array([lo_ for _, lo_, _ in guards], dtype=float)[:, None]
+            self._guard_hi = np.array([hi_ for _, _, hi_ in guards], dtype=float)[:, None]
+
+    def contract(self, plo, phi, ulo, uhi, passes=2):
+        """Boxes ``U' ⊂ U`` holding every root of ``U`` (linear projections), and a mask of
+        the boxes proved empty."""
+        empty = np.zeros(ulo.shape[1], dtype=bool)
+        if self._proj is None or ulo.shape[1] == 0:
+            return ulo, uhi, empty
+        lo0, hi0 = ulo, uhi
+        ulo, uhi = ulo.copy(), uhi.copy()
+        for _ in range(passes):
+            rlo, rhi, fl = self._proj(np.vstack([plo, ulo]), np.vstack([phi, uhi]))
+            good = fl == 0
+            for k, j in enumerate(self._proj_cols):
+                ulo[j] = np.where(good, np.maximum(ulo[j], rlo[k]), ulo[j])
+                uhi[j] = np.where(good, np.minimum(uhi[j], rhi[k]), uhi[j])
+            empty |= np.any(~(ulo <= uhi), axis=0)
+            if empty.any():  # keep the boxes proved empty well formed
+                ulo[:, empty] = lo0[:, empty]
+                uhi[:, empty] = hi0[:, empty]
+        return ulo, uhi, empty
 
     def _full(self, p, u):
         if self.kernels.m_un == self.m:
@@ -269,18 +389,32 @@ class Problem:
 
     # -- batched tests ----------------------------------------------------------------------
     def test(self, plo, phi, ulo, uhi):
-        """Exclusion + Krawczyk on a batch. Returns (status, klo, khi)."""
+        """Exclusion + Krawczyk on a batch. Returns (status, klo, khi): status UNIQUE proves
+        exactly one root in U for every parameter, inside K; with UNKNOWN every root of U
+        lies in K (a contraction of U)."""
         K = ulo.shape[1]
         status = np.full(K, UNKNOWN, dtype=np.int64)
         if K == 0:
             return status, ulo.copy(), uhi.copy()
-        glo, ghi, gflag = self.G(plo, phi, ulo, uhi)
-        excl = np.any((glo > 0) | (ghi < 0), axis=0) | (gflag == 2)
-        klo, khi = ulo.copy(), uhi.copy()
+        # every root of U lies in the contracted box U'; Krawczyk runs on a box U'' between
+        # U' and U (U' inflated: a projection can be as narrow as its rounding, and Krawczyk
+        # needs room for the interior test); one root in U'' is then the only root in U
+        clo, chi, empty = self.contract(plo, phi, ulo, uhi)
+        if self._proj is not None:
+            pad = 0.25 * (chi - clo) + 1e-9 * (1.0 + np.abs(clo) + np.abs(chi))
+            tlo = np.where(empty, ulo, np.maximum(ulo, clo - pad))
+            thi = np.where(empty, uhi, np.minimum(uhi, chi + pad))
+        else:
+            tlo, thi = ulo, uhi
+        glo, ghi, gflag = self.G(plo, phi, clo, chi)
+        excl = np.any((glo > 0) | (ghi < 0), axis=0) | (gflag == 2) | empty
+        if self._guard is not None:
+            excl |= self._guard_test(plo, phi, clo, chi) == NO_ROOT
+        klo, khi = clo.copy(), chi.copy()
         idx = np.nonzero(~excl & (gflag == 0))[0]
         status[excl] = NO_ROOT
         if idx.size:
-            pl, ph, ul, uh = plo[:, idx], phi[:, idx], ulo[:, idx], uhi[:, idx]
+            pl, ph, ul, uh = plo[:, idx], phi[:, idx], tlo[:, idx], thi[:, idx]
             c = _mid(ul, uh)
             flo, fhi, fflag = self.G(pl, ph, c, c)
             jlo, jhi, jflag = self.JU(pl, ph, ul, uh)
@@ -288,10 +422,30 @@ class Problem:
             st = np.empty(idx.size, dtype=np.int64)
             call(krawczyk, idx.size, ul, uh, c, flo, fhi, jlo, jhi, kl, kh, st)
             st[(fflag != 0) | (jflag != 0)] = UNKNOWN
+            if self._proj is not None:
+                # K holds every root of U'' (hence of U), and so does U'
+                kl = np.maximum(kl, clo[:, idx])
+                kh = np.minimum(kh, chi[:, idx])
+                st[(st != NO_ROOT) & np.any(~(kl <= kh), axis=0)] = NO_ROOT
+            if self._guard is not None:
+                # one root in U: counted only when its guards hold for every parameter
+                u = np.nonzero(st == UNIQUE)[0]
+                if u.size:
+                    st[u] = self._guard_test(pl[:, u], ph[:, u], kl[:, u], kh[:, u])
             status[idx] = st
             klo[:, idx] = kl
             khi[:, idx] = kh
         return status, klo, khi
+
+    def _guard_test(self, plo, phi, ulo, uhi):
+        """UNIQUE where every guard holds on the whole box, NO_ROOT where one fails on the
+        whole box, UNKNOWN otherwise."""
+        lo, hi, fl = self._guard(np.vstack([plo, ulo]), np.vstack([phi, uhi]))
+        res = np.full(ulo.shape[1], UNKNOWN, dtype=np.int64)
+        ok = fl == 0
+        res[ok & np.all((lo >= self._guard_lo) & (hi <= self._guard_hi), axis=0)] = UNIQUE
+        res[ok & np.any((hi < self._guard_lo) | (lo > self._guard_hi), axis=0)] = NO_ROOT
+        return res
 
     def newton(self, p, x0, iters=10):
         """Float Newton for G(p, .) = 0 from x0; p (dp, K), x0 (m, K). Returns (x, ok, S)
@@ -415,11 +569,12 @@ class SolveState:
 
 @njit
 def _disjoint_from_sheets(cand_owner, clo, chi, cklo, ckhi, sh_start, sh_stop, slo, shi, sklo,
-                          skhi, accept):
+                          skhi, accept, period):
     """Accept candidate sheets (in order) when, for every accepted sheet of the same owner,
-    K_new ∩ C_old = ∅ and K_old ∩ C_new = ∅. Existing sheets are given per owner by the
-    [sh_start, sh_stop) ranges of the sorted arrays; accepted candidates are checked against
-    each other too (candidates must be sorted by owner)."""
+    K_new ∩ C_old = ∅ and K_old ∩ C_new = ∅ (for periodic unknowns: also with C shifted by
+    +-period, so that two sheets never hold the same solution modulo 2 pi). Existing sheets
+    are given per owner by the [sh_start, sh_stop) ranges of the sorted arrays; accepted
+    candidates are checked against each other too (candidates must be sorted by owner)."""
     m = clo.shape[0]
     n = clo.shape[1]
     first = 0
@@ -429,29 +584,45 @@ def _disjoint_from_sheets(cand_owner, clo, chi, cklo, ckhi, sh_start, sh_stop, s
             first = c
         ok = True
         for s in range(sh_start[o], sh_stop[o]):
-            if not (_disj(cklo, ckhi, c, slo, shi, s, m) and _disj(sklo, skhi, s, clo, chi, c, m)):
+            if not (_disj(cklo, ckhi, c, slo, shi, s, m, period)
+                    and _disj(sklo, skhi, s, clo, chi, c, m, period)):
                 ok = False
                 break
         if ok:
             for c2 in range(first, c):
                 if accept[c2]:
-                    if not (_disj(cklo, ckhi, c, clo, chi, c2, m)
-                            and _disj(cklo, ckhi, c2, clo, chi, c, m)):
+                    if not (_disj(cklo, ckhi, c, clo, chi, c2, m, period)
+                            and _disj(cklo, ckhi, c2, clo, chi, c, m, period)):
                         ok = False
                         break
         accept[c] = ok
 
 
+# shifted boxes are compared with this absolute slack (float 2 pi and the float sums are
+# within 1e-15 of the exact values for the magnitudes met here): sound and still tight
+SHIFT_TOL = 1e-9
+
+
 @njit
-def _disj(alo, ahi, a, blo, bhi, b, m):
+def _disj(alo, ahi, a, blo, bhi, b, m, period):
+    """Box a and box b (shifted by any multiple -1, 0, 1 of its period, per coordinate) are
+    disjoint: some coordinate separates them under every shift."""
     for i in range(m):
         if ahi[i, a] < blo[i, b] or alo[i, a] > bhi[i, b]:
-            return True
+            if period[i] == 0.0:
+                return True
+            t = period[i]
+            if (ahi[i, a] < blo[i, b] + t - SHIFT_TOL or alo[i, a] > bhi[i, b] + t + SHIFT_TOL) \
+                    and (ahi[i, a] < blo[i, b] - t - SHIFT_TOL
+                         or alo[i, a] > bhi[i, b] - t + SHIFT_TOL):
+                return True
     return False
 
 
 @njit
-def _covered(pend_owner, plo, phi, sh_start, sh_stop, slo, shi, out):
+def _covered(pend_owner, plo, phi, sh_start, sh_stop, slo, shi, out, period):
+    """Pending boxes inside a sheet's C (for periodic unknowns: up to a shift by +-period per
+    coordinate; a root there is the sheet's solution modulo 2 pi)."""
     m = plo.shape[0]
     for k in range(plo.shape[1]):
         o = pend_owner[k]
@@ -460,8 +631,16 @@ def _covered(pend_owner, plo, phi, sh_start, sh_stop, slo, shi, out):
             inside = True
             for i in range(m):
                 if plo[i, k] < slo[i, s] or phi[i, k] > shi[i, s]:
-                    inside = False
-                    break
+                    t = period[i]
+                    if t == 0.0:
+                        inside = False
+                        break
+                    if not ((plo[i, k] >= slo[i, s] + t + SHIFT_TOL
+                             and phi[i, k] <= shi[i, s] + t - SHIFT_TOL)
+                            or (plo[i, k] >= slo[i, s] - t + SHIFT_TOL
+                                and phi[i, k] <= shi[i, s] - t - SHIFT_TOL)):
+                        inside = False
+                        break
             if inside:
                 res = True
                 break
@@ -490,17 +669,21 @@ def _split(lo, hi, scale):
     return np.concatenate([alo, blo], axis=1), np.concatenate([ahi, bhi], axis=1)
 
 
-def add_sheets(state, nbox, owner, clo, chi, klo, khi):
-    """Add candidate sheets that are provably distinct from the existing ones."""
+def add_sheets(state, nbox, owner, clo, chi, klo, khi, period=None):
+    """Add candidate sheets that are provably distinct from the existing ones (``period``
+    (m,): 2 pi for the periodic unknowns, 0 otherwise; distinct modulo the periods)."""
     if owner.size == 0:
         return 0
+    if period is None:
+        period = np.zeros(state.m)
     order = np.argsort(owner, kind="stable")
     owner, clo, chi, klo, khi = owner[order], clo[:, order], chi[:, order], klo[:, order], \
         khi[:, order]
     so, start, stop = _ranges(state.sh_owner, nbox)
     accept = np.zeros(owner.size, dtype=np.bool_)
     _disjoint_from_sheets(owner, clo, chi, klo, khi, start, stop, state.sh_lo[:, so],
-                          state.sh_hi[:, so], state.sh_klo[:, so], state.sh_khi[:, so], accept)
+                          state.sh_hi[:, so], state.sh_klo[:, so], state.sh_khi[:, so], accept,
+                          period)
     if accept.any():
         state.sh_owner = np.concatenate([state.sh_owner, owner[accept]])
         state.sh_lo = np.concatenate([state.sh_lo, clo[:, accept]], axis=1)
@@ -537,13 +720,16 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
         # certified pending boxes become sheets (C = the box, K = Krawczyk image)
         cert = np.nonzero(st == UNIQUE)[0]
         n_before = state.sh_owner.size
-        add_sheets(state, B, ow[cert], ulo[:, cert], uhi[:, cert], klo[:, cert], khi[:, cert])
+        add_sheets(state, B, ow[cert], ulo[:, cert], uhi[:, cert], klo[:, cert], khi[:, cert],
+                   problem.period)
         unk = st == UNKNOWN
         # contract the unknown ones to K ∩ U (all their roots lie there)
-        contracted = unk & np.any((klo > ulo) | (khi < uhi), axis=0)
+        # (a box whose contraction stalls, by less than 1/1000 of its width, counts as
+        # unchanged, so that hopeless boxes do not use up every round)
+        contracted = unk & np.any((klo - ulo) + (uhi - khi) > 1e-3 * (uhi - ulo), axis=0)
         ulo = np.where(unk, klo, ulo)
         uhi = np.where(unk, khi, uhi)
-        relw = np.max((uhi - ulo) / scale[:, None], axis=0)
+        relw = np.max((uhi - ulo) / scale[:, None] * problem.split_weight[:, None], axis=0)
         splittable = relw > split_rel[ow]
         # inflation around float Newton roots, for unknown boxes near the bottom
         near = np.nonzero(unk & (relw <= 4 * split_rel[ow]))[0]
@@ -574,13 +760,14 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
                     if w.size:
                         taken[rest[w]] = True
                         add_sheets(state, B, o[rest[w]], clo[:, w], chi[:, w], kl2[:, w],
-                                   kh2[:, w])
+                                   kh2[:, w], problem.period)
         # drop: no root; certified and accepted (now covered by their own sheet); covered
         keep = st != NO_ROOT
         if state.sh_owner.size:
             so, start, stop = _ranges(state.sh_owner, B)
             cov = np.zeros(ow.size, dtype=np.bool_)
-            _covered(ow, ulo, uhi, start, stop, state.sh_lo[:, so], state.sh_hi[:, so], cov)
+            _covered(ow, ulo, uhi, start, stop, state.sh_lo[:, so], state.sh_hi[:, so], cov,
+                     problem.period)
             keep &= ~cov
         keep_idx = np.nonzero(keep)[0]
         sp = keep_idx[splittable[keep_idx]]
@@ -592,7 +779,8 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
         changed = np.bincount(ow[box_changed], minlength=B) > 0
         changed |= np.bincount(state.sh_owner, minlength=B) != sh_before
         active &= changed
-        slo, shi = _split(ulo[:, sp], uhi[:, sp], scale)
+        slo, shi = _split(ulo[:, sp], uhi[:, sp],
+                          np.where(problem.split_weight > 0, scale, np.inf))
         state.pend_owner = np.concatenate([ow[stay], np.tile(ow[sp], 2), fz_owner])
         state.pend_lo = np.concatenate([ulo[:, stay], slo, fz_lo], axis=1)
         state.pend_hi = np.concatenate([uhi[:, stay], shi, fz_hi], axis=1)
@@ -620,22 +808,50 @@ class System:
     count is the product of the block counts.
     """
 
-    def __init__(self, equations, params, unknowns, domain, extras=None):
+    def __init__(self, equations, params, unknowns, domain, extras=None, periodic=(),
+                 reduce=True):
         self.equations = [sympy.sympify(e) for e in equations]
         self.params = list(params)
         self.unknowns = list(unknowns)
         self.m = len(self.unknowns)
         lo = np.asarray(domain[0], float)
         hi = np.asarray(domain[1], float)
-        self.domain_lo, self.domain_hi = lo, hi
         self.blocks = []
         self.kernels = Kernels(self.equations, self.params, self.unknowns)
         fill = 0.5 * lo + 0.5 * hi
+        periodic = [str(p) for p in periodic]
+        expl_idx, expl_exprs = [], []
         for eq_idx, un_idx in _blocks(self.equations, self.unknowns):
-            pb = Problem([self.equations[i] for i in eq_idx], self.params,
-                         [self.unknowns[j] for j in un_idx], (lo[un_idx], hi[un_idx]),
-                         kernels=self.kernels, rows=eq_idx, cols=un_idx, fill=fill)
-            self.blocks.append((pb, np.asarray(un_idx, dtype=np.int64)))
+            red = _reduce(self.equations, self.unknowns, eq_idx, un_idx, periodic) \
+                if reduce else None
+            if red is None:
+                pb = Problem([self.equations[i] for i in eq_idx], self.params,
+                             [self.unknowns[j] for j in un_idx], (lo[un_idx], hi[un_idx]),
+                             periodic=periodic, kernels=self.kernels, rows=eq_idx,
+                             cols=un_idx, fill=fill)
+                self.blocks.append((pb, np.asarray(un_idx, dtype=np.int64)))
+                continue
+            # a reduced block: the explicit unknowns are eliminated, the block is solved
+            # for the free ones, and the explicit ones are computed on the sheets
+            eqs, free, expl = red
+            guards = [(e, lo[j], hi[j]) for j, e in expl]
+            pb = Problem(eqs, self.params, [self.unknowns[j] for j in free],
+                         (lo[free], hi[free]), periodic=periodic, guards=guards)
+            self.blocks.append((pb, np.asarray(free, dtype=np.int64)))
+            for j, e in expl:
+                expl_idx.append(j)
+                expl_exprs.append(e)
+        self.explicit_idx = np.array(expl_idx, dtype=np.int64)
+        self.explicit_fn = (IntervalFunction(expl_exprs, self.params + self.unknowns)
+                            if expl_exprs else None)
+        # the search box as the blocks use it (periodic unknowns widened) and the periods
+        self.domain_lo, self.domain_hi = lo.copy(), hi.copy()
+        self.period = np.zeros(self.m)
+        for pb, ix in self.blocks:
+            self.domain_lo[ix] = pb.domain_lo
+            self.domain_hi[ix] = pb.domain_hi
+            self.period[ix] = pb.period
+        self.periodic_unknowns = [str(u) for u, t in zip(self.unknowns, self.period) if t > 0]
         V = self.params + self.unknowns
         # one kernel for all the expressions signed on sheets (natural ∩ mean value), and
         # one natural kernel for the entries of matrices whose determinant is enclosed
@@ -655,6 +871,24 @@ class System:
         self.extras_fn = IntervalFunction(exprs, V, mean_value=True) if exprs else None
         self.entries_fn = IntervalFunction(entries, V, mean_value=False) if entries else None
 
+    def complete_sheets(self, plo, phi, lo, hi, klo, khi):
+        """Fill the rows of the explicit unknowns of full sheets (columns, with parameter
+        boxes ``plo, phi`` per sheet): C from the expressions over (P, C), K over (P, K),
+        each intersected with C (all enclose the sheet's solution for every parameter)."""
+        if self.explicit_fn is None or lo.shape[1] == 0:
+            return lo, hi, klo, khi
+        e = self.explicit_idx
+        for a, b in ((lo, hi), (klo, khi)):
+            a[e] = 0.0
+            b[e] = 0.0
+        clo, chi, _ = self.explicit_fn(np.vstack([plo, lo]), np.vstack([phi, hi]))
+        lo[e] = np.maximum(clo, self.domain_lo[e][:, None])
+        hi[e] = np.minimum(chi, self.domain_hi[e][:, None])
+        kl, kh, _ = self.explicit_fn(np.vstack([plo, klo]), np.vstack([phi, khi]))
+        klo[e] = np.maximum(kl, lo[e])
+        khi[e] = np.minimum(kh, hi[e])
+        return lo, hi, klo, khi
+
     def evaluate_extras(self, plo, phi, klo, khi):
         res = {}
         X = (np.vstack([plo, klo]), np.vstack([phi, khi]))
@@ -673,6 +907,35 @@ class System:
             else:
                 res[name] = (lo[a:b], hi[a:b])
         return res
+
+
+def _reduce(equations, unknowns, eq_idx, un_idx, periodic):
+    """Eliminate the unknowns of a block that a chain of linear projections gives
+    explicitly (``u = -r / c``, see :func:`_linear_projections`; periodic unknowns stay).
+    Returns (reduced equations, free unknown indices, [(explicit unknown index, its
+    expression in the parameters and free unknowns)]) or None when nothing is eliminated.
+    The reduced system has the same solutions (the explicit unknowns are functions of the
+    free ones), so its counts are the block's counts once the bounds of the explicit
+    unknowns are checked (the guards of :class:`Problem`)."""
+    if len(un_idx) < 2:
+        return None
+    eqs = [sympy.sympify(equations[i]) for i in eq_idx]
+    uns = [unknowns[j] for j in un_idx]
+    proj = _linear_projections(eqs, uns)
+    deps = [(i, j, {k for k, u in enumerate(uns) if u in r.free_symbols}) for i, j, r in proj]
+    allowed = [j for j, u in enumerate(uns) if str(u) not in set(periodic)]
+    order = _explicit_chain(deps, len(uns), allowed)
+    if not order:
+        return None
+    expr = {(i, j): r for i, j, r in proj}
+    subs = {}
+    for i, j in order:
+        subs[uns[j]] = expr[(i, j)].xreplace(subs)
+    used = {i for i, _ in order}
+    red = [e.xreplace(subs) for i, e in enumerate(eqs) if i not in used]
+    free = [un_idx[j] for j in range(len(uns)) if uns[j] not in subs]
+    expl = [(un_idx[j], subs[uns[j]]) for _, j in order]
+    return red, free, expl
 
 
 def _blocks(equations, unknowns):
