@@ -106,6 +106,21 @@ def test_undecided_box_links_only_same_signs():
     assert minus[0].touches_undecided and not minus[0].may_connect_through_undecided
 
 
+def test_undecided_cluster_touched_by_both_signs():
+    """Regression: a cluster of undecided boxes touched by components of both signs groups
+    each sign's components (it used to group only the sign listed first)."""
+    sheets = [(0, (0.0, 1.0), (0.4, 0.6), +1), (0, (2.0, 3.0), (2.4, 2.6), -1),
+              (2, (5.0, 6.0), (5.4, 5.6), +1), (2, (7.0, 8.0), (7.4, 7.6), -1)]
+    p = _paving(*ROW, sheets, count=[2, -1, 2])
+    A = aspects(p)
+    assert sorted(a.sign for a in A) == [-1, -1, 1, 1]
+    for sg in (1, -1):
+        same = [a for a in A if a.sign == sg]
+        assert same[0].group == same[1].group
+        assert all(a.may_connect_through_undecided for a in same)
+    assert {a.group for a in A if a.sign > 0}.isdisjoint({a.group for a in A if a.sign < 0})
+
+
 def test_periodic_unknown_shift():
     # the same branch recorded near +pi in one box and near -pi in the next
     sheets = [(0, (3.0, np.pi), (3.05, 3.10), +1),
@@ -334,27 +349,46 @@ def test_orthoglide_workspace_ppp():
         assert np.all(ws.sheets["mode"][a.sheets] == np.array(a.mode))
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("INTERVALWS_SLOW"),
-                    reason="about 3 minutes of CPU; set INTERVALWS_SLOW=1 to run it")
-def test_rpr2prr_two_aspects():
-    """RPR-2PRR (seed 000 design a = b = 1, l2 = l3 = 3), its pose box x in [-4, 4],
-    y in [-3, 3], phi in [-pi, pi]; eps = 0.3, signs=True (about 200 s of CPU: marked slow).
-    Source 000: 2 aspects. What the map proves: every certified component has one det A
-    sign, and the components of each sign form exactly one group of possibly connected
-    components (so at most one aspect per sign is compatible with the map, and at least
-    one per sign exists): 2 aspects. The components themselves are cut where a branch
-    crosses alpha2 = +-pi (y = 0) or alpha3 = +-pi, because the sheets of the periodic
-    unknowns alpha2, alpha3 live in the box [-pi, pi] and the engine cannot certify a root
-    on its boundary; the pose box is the whole reachable set (no cut by the box)."""
-    model = iw.load_model("rpr2prr")
-    ws = iw.map_workspace(model, eps=0.3, signs=True)
-    A = aspects(ws, model=model, periodic_unknowns=["alpha2", "alpha3"])
+def _check_rpr2prr_two_aspects(ws, model):
+    A = aspects(ws, model=model)      # periodic unknowns alpha2, alpha3 from the map's meta
+    assert ws.meta["periodic_unknowns"] == ["alpha2", "alpha3"]
     assert A.graph.conflict_i.size == 0
     tot = sum(a.volume for a in A)
     big = _large(A)
     assert sum(a.volume for a in big) > 0.95 * tot
-    assert {a.sign for a in big} == {1, -1}
-    groups = {a.sign: {b.group for b in big if b.sign == a.sign} for a in big}
+    # one certified component per working mode (2 roots alpha2 x 2 roots alpha3) and sign:
+    # no component is cut where a branch crosses alpha2 = +-pi or alpha3 = +-pi
+    assert sorted(a.sign for a in big) == [-1] * 4 + [1] * 4
+    groups = {s: {a.group for a in big if a.sign == s} for s in (1, -1)}
     assert all(len(g) == 1 for g in groups.values())
     assert groups[1].isdisjoint(groups[-1])
+    # the components of a sign meet only through undecided material (the working modes
+    # join on the serial singularities y = +-l2, x + b cos(phi) = +-l3, where two IKP roots
+    # merge and no sheet can be certified)
+    assert all(a.may_connect_through_undecided for a in big)
+    return A
+
+
+def test_rpr2prr_two_aspects():
+    """RPR-2PRR (seed 000 design a = b = 1, l2 = l3 = 3), its pose box x in [-4, 4],
+    y in [-3, 3], phi in [-pi, pi], eps = 0.5, signs=True (about 6 s). Source 000:
+    2 aspects. The pose box is the whole reachable set (y = l2 sin(alpha2), x = l3 cos(alpha3)
+    - b cos(phi)), so no aspect is cut by it. What the map proves: every certified component
+    has one det A sign; there is exactly one large component per working mode and sign (the
+    periodic unknowns alpha2, alpha3 are solved modulo 2 pi, so a branch crossing
+    alpha2 = +-pi stays one component); the components of each sign form exactly one group
+    of possibly connected components and the two signs' groups are disjoint: at most one
+    aspect per sign is compatible with the map, at least one per sign exists: 2 aspects."""
+    model = iw.load_model("rpr2prr")
+    ws = iw.map_workspace(model, eps=0.5, signs=True)
+    _check_rpr2prr_two_aspects(ws, model)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("INTERVALWS_SLOW"),
+                    reason="about 3 minutes of CPU; set INTERVALWS_SLOW=1 to run it")
+def test_rpr2prr_two_aspects_fine():
+    """The same at eps = 0.3 (about 3 minutes of CPU: marked slow)."""
+    model = iw.load_model("rpr2prr")
+    ws = iw.map_workspace(model, eps=0.3, signs=True)
+    _check_rpr2prr_two_aspects(ws, model)
