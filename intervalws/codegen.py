@@ -24,8 +24,10 @@ in the next process (numba cannot cache functions built with ``exec``).
 """
 
 import hashlib
+import math
 import importlib.util
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -193,9 +195,28 @@ class IntervalPrinter(Printer):
             else:
                 acc = self._emit(f"i_div({self._ab(acc)}, {self._ab(den)})")
         if coeff != 1:
-            c = self._print(coeff)
-            acc = self._emit(f"i_mul({self._ab(acc)}, {self._ab(c)})")
+            acc = self._scale(acc, coeff)
         return acc
+
+    def _scale(self, acc, coeff):
+        """acc * coeff: an exactly representable coefficient needs two products (one sign
+        case), a power of two none that rounds; otherwise the full interval product with the
+        coefficient's enclosure."""
+        lo, hi = enclose_constant(coeff)
+        if lo == hi and lo != 0 and math.isfinite(lo):
+            m, e = math.frexp(abs(lo))
+            if m == 0.5 and e >= 2:          # |c| = 2**k, k >= 1: exact
+                acc = self._emit(f"i_scale2({self._ab(acc)}, {_num(abs(lo))})")
+                return self._emit(f"i_neg({self._ab(acc)})") if lo < 0 else acc
+            fn = "i_scale" if lo > 0 else "i_scale_neg"
+            return self._emit(f"{fn}({self._ab(acc)}, {_num(lo)})")
+        if 0 < lo <= hi < math.inf:
+            return self._emit(f"i_scale_iv({self._ab(acc)}, {_num(lo)}, {_num(hi)})")
+        if -math.inf < lo <= hi < 0:
+            acc = self._emit(f"i_scale_iv({self._ab(acc)}, {_num(-hi)}, {_num(-lo)})")
+            return self._emit(f"i_neg({self._ab(acc)})")
+        c = self._print(coeff)
+        return self._emit(f"i_mul({self._ab(acc)}, {self._ab(c)})")
 
     def _print_Pow(self, expr):
         base, exp = expr.base, expr.exp
@@ -236,11 +257,25 @@ class IntervalPrinter(Printer):
         a = self._print(expr.args[0])
         return self._emit(f"i_{name}({self._ab(a)})", flagged=flagged)
 
+    def _sincos(self, expr):
+        arg = expr.args[0]
+        key = ("sincos", arg)
+        if key not in self.memo:
+            a = self._print(arg)
+            s, c, w = self._new(), self._new(), self._new()
+            raw = ", ".join(f"{w}_{k}" for k in range(4))
+            # the libm calls alone, then plain arithmetic (see _split_libm)
+            self.lines.append(f"{raw} = sincos_raw({self._ab(a)})")
+            self.lines.append(f"{s}_lo, {s}_hi, {c}_lo, {c}_hi = "
+                              f"sincos_finish({self._ab(a)}, {raw})")
+            self.memo[key] = (s, c)
+        return self.memo[key]
+
     def _print_sin(self, expr):
-        return self._func("sin", expr)
+        return self._sincos(expr)[0]
 
     def _print_cos(self, expr):
-        return self._func("cos", expr)
+        return self._sincos(expr)[1]
 
     def _print_exp(self, expr):
         return self._func("exp", expr)
@@ -326,7 +361,9 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
         body += mid.lines
         gp = IntervalPrinter({v: f"v{j}" for j, v in enumerate(variables)}, prefix="c",
                              flag="flm")
-        gp.memo = {}  # gradients share subexpressions among themselves
+        # gradients share subexpressions among themselves, and the (flag-free) sin/cos
+        # enclosures of the natural form
+        gp.memo = {k: v for k, v in nat.memo.items() if isinstance(k, tuple)}
         gres = [[None if g == 0 else gp._print(g) for g in row] for row in grads]
         body += gp.lines
     for r in range(k):
@@ -350,9 +387,81 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
     for r, e in enumerate(exprs):
         src += f"# out[{r}] = {sympy.sstr(e)[:2000]}\n"
     src += f"@kernel\ndef {name}(lo, hi, out_lo, out_hi, flag):\n"
-    src += "    for i in prange(lo.shape[1]):\n"
-    src += "\n".join(ind + line for line in body) + "\n"
+    split = _split_libm(body)
+    if split is None:
+        src += "    for i in prange(lo.shape[1]):\n"
+        src += "\n".join(ind + line for line in body) + "\n"
+        return src
+    first, second, nrow, nflag = split
+    ind3 = " " * 12
+    src += "    n = lo.shape[1]\n"
+    src += f"    for blk in prange((n + {_BLOCK - 1}) // {_BLOCK}):\n"
+    src += f"        i0 = blk * {_BLOCK}\n"
+    src += f"        i1 = min(n, i0 + {_BLOCK})\n"
+    src += f"        T = np.empty(({nrow}, {_BLOCK}))\n"
+    src += f"        TF = np.empty(({max(nflag, 1)}, {_BLOCK}), np.int64)\n"
+    # unsigned indices: numba then emits no negative-index wraparound, whose selects keep
+    # LLVM from bounding the accesses (the loop would not vectorize)
+    src += "        u0 = np.uint64(i0)\n"
+    for part in (first, second):
+        src += "        for j in range(np.uint64(i1 - i0)):\n"
+        src += f"{ind3}i = u0 + j\n"
+        src += "\n".join(ind3 + line for line in part) + "\n"
     return src
+
+
+# Loop fission. A libm call (sin, cos, exp, log) in a loop body stops LLVM from vectorizing
+# the loop, and the interval arithmetic around it then runs one box at a time. Kernels that
+# call libm therefore work on blocks of boxes: a first loop computes only the libm calls (and
+# what their arguments need) into a small buffer, a second loop, free of calls, does all the
+# rest and vectorizes. Same operations, same results, bit for bit.
+_BLOCK = 512
+_LIBM = ("sincos_raw(", "i_sincos(", "i_sin(", "i_cos(", "i_exp(", "i_log(")
+_DEF = re.compile(r"^(\w+(?:, \w+)*) = (.*)$")
+_NAME = re.compile(r"[A-Za-z_]\w*")
+
+
+def _split_libm(body):
+    """Split a kernel body into (libm loop, call-free loop, buffer rows, flag rows), or None
+    when the body calls no libm function."""
+    defs = []
+    for line in body:
+        m = _DEF.match(line)
+        defs.append((m.group(1).split(", "), m.group(2)) if m else None)
+    libm = [k for k, d in enumerate(defs) if d and d[1].startswith(_LIBM)]
+    if not libm:
+        return None
+    needed = set()
+    for k in libm:
+        needed.update(_NAME.findall(defs[k][1]))
+    keep = set(libm)
+    for k in range(libm[-1], -1, -1):
+        d = defs[k]
+        if d is None or k in keep:
+            continue
+        if needed.intersection(d[0]):
+            keep.add(k)
+            needed.update(_NAME.findall(d[1]))
+    first, second = [], []
+    row = frow = 0
+    for k, line in enumerate(body):
+        if k in libm:
+            outs = defs[k][0]
+            first.append(line)
+            for o in outs:
+                if o == "_f":
+                    first.append(f"TF[{frow}, j] = _f")
+                    second.append(f"_f = TF[{frow}, j]")
+                    frow += 1
+                else:
+                    first.append(f"T[{row}, j] = {o}")
+                    second.append(f"{o} = T[{row}, j]")
+                    row += 1
+            continue
+        if k in keep:
+            first.append(line)
+        second.append(line)
+    return first, second, row, frow
 
 
 class _FloatPrinter(PythonCodePrinter):

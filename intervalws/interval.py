@@ -11,8 +11,12 @@ Numba has no control of the rounding mode, and LLVM assumes round-to-nearest. Ea
 bound is therefore widened after the fact (DESIGN §2): a lower bound ``x`` becomes
 ``x - (|x| + 1e-300) * 2**-51`` (FLINT's ``double_interval`` rule), which moves it down by at
 least one ulp, covers the half-ulp rounding error of the operation that produced ``x``, the
-rounding of the correction itself, and underflow. A NaN bound (``inf - inf``) becomes
-``-inf``/``+inf``; an overflowed ``+inf`` lower bound becomes ``DBL_MAX``.
+rounding of the correction itself, and underflow. A NaN bound (``inf - inf``) and an
+overflowed ``+inf`` lower bound become ``-inf`` (and symmetrically for upper bounds). The
+widening is branch-free (one compare and select for the NaN case) and products take their
+min/max as compare-select chains, so LLVM vectorizes the batch loops of generated kernels.
+Multiplication by an exact constant needs two products, not four (``i_scale``), and by a
+power of two none is rounded (``i_scale2``, exact).
 
 Elementary functions (``sin``, ``cos``, ``exp``, ``log``) are not correctly rounded by libm: their
 bounds get a wider pad (``2**-48`` relative, i.e. several ulps). ``sqrt`` is correctly rounded
@@ -26,8 +30,8 @@ inside the domain), 2 when all of it lies outside (the result is meaningless). G
 kernels report the largest flag of a box, so a caller never mistakes a clipped result for a
 proof.
 
-The module-level switch ``ROUNDING`` exists only for the test that shows the widening is
-needed: ``set_rounding(False)`` is never used by the library.
+``raw_kernels()`` gives the same arithmetic without the widening, only for the test that
+shows the widening is needed; the library never uses it.
 """
 
 import math
@@ -40,37 +44,37 @@ __all__ = [
     "dn", "up", "dn_elem", "up_elem", "i_add", "i_sub", "i_neg", "i_mul", "i_sqr",
     "i_pown", "i_inv", "i_div", "i_sqrt", "i_exp", "i_log", "i_sin", "i_cos", "i_abs",
     "i_min", "i_max", "i_hull", "i_intersect", "i_add_const", "i_mul_const", "i_mid",
+    "i_scale", "i_scale_neg", "i_scale2", "i_scale_iv", "i_sincos", "sincos_raw", "sincos_finish",
     "raw_kernels",
 ]
 
 _REL = 2.0 ** -51          # widening of every computed bound (>= 1 ulp)
 _REL_ELEM = 2.0 ** -48     # elementary functions: several ulps
-_TINY = 1e-300
+_TINY = 2.0 ** -971      # _TINY * _REL = 2**-1022: the smallest normal, never subnormal
 _MAX = 1.7976931348623157e308
 _INF = math.inf
 _TWO_PI = 6.283185307179586
+_INV_TWO_PI = 0.15915494309189535
 _PI = 3.141592653589793
 _HALF_PI = 1.5707963267948966
 
 
 @njit
 def dn(x):
-    """Round a computed lower bound down (outward)."""
-    if x != x:
-        return -_INF
-    if x == _INF:
-        return _MAX
-    return x - (abs(x) + _TINY) * _REL
+    """Round a computed lower bound down (outward).
+
+    Branch-free so that LLVM vectorizes it: a NaN (``inf - inf``, ``0 * inf``) and an
+    overflowed ``+inf`` both give ``-inf`` (``inf - inf * REL`` is NaN), always sound."""
+    r = x - (abs(x) + _TINY) * _REL
+    return r if r == r else -_INF
 
 
 @njit
 def up(x):
-    """Round a computed upper bound up (outward)."""
-    if x != x:
-        return _INF
-    if x == -_INF:
-        return -_MAX
-    return x + (abs(x) + _TINY) * _REL
+    """Round a computed upper bound up (outward); NaN and an overflowed ``-inf`` give
+    ``+inf``."""
+    r = x + (abs(x) + _TINY) * _REL
+    return r if r == r else _INF
 
 
 @njit
@@ -112,23 +116,58 @@ def i_neg(a, b):
 
 
 @njit
-def _p(x, y):
-    # product of two bounds; 0 * inf is 0 for interval endpoints
-    r = x * y
-    if r != r:
-        return 0.0
-    return r
+def i_mul(a, b, c, d):
+    """[a, b] * [c, d]. A corner product ``0 * inf`` is NaN; ``p if p < lo else lo`` skips
+    it (a NaN compares false), which is sound: the value 0 of that corner is also reached at
+    the adjacent finite corner (the zero endpoint times the other operand's finite
+    endpoint), unless both endpoints of that operand are infinite, where the other corner
+    products are +-inf anyway. When every product is NaN the bounds stay +-inf's opposite
+    and ``dn``/``up`` turn them into the whole line. Written as min/max chains seeded with
+    +-inf so that LLVM emits vminpd/vmaxpd and vectorizes the batch loop."""
+    p1 = a * c
+    p2 = a * d
+    p3 = b * c
+    p4 = b * d
+    lo = _INF
+    lo = p1 if p1 < lo else lo
+    lo = p2 if p2 < lo else lo
+    lo = p3 if p3 < lo else lo
+    lo = p4 if p4 < lo else lo
+    hi = -_INF
+    hi = p1 if p1 > hi else hi
+    hi = p2 if p2 > hi else hi
+    hi = p3 if p3 > hi else hi
+    hi = p4 if p4 > hi else hi
+    return dn(lo), up(hi)
 
 
 @njit
-def i_mul(a, b, c, d):
-    p1 = _p(a, c)
-    p2 = _p(a, d)
-    p3 = _p(b, c)
-    p4 = _p(b, d)
-    lo = min(min(p1, p2), min(p3, p4))
-    hi = max(max(p1, p2), max(p3, p4))
+def i_scale(a, b, c):
+    """[a, b] * c for an exact float constant c > 0 (the code generator checks it)."""
+    return dn(a * c), up(b * c)
+
+
+@njit
+def i_scale_neg(a, b, c):
+    """[a, b] * c for an exact float constant c < 0."""
+    return dn(b * c), up(a * c)
+
+
+@njit
+def i_scale_iv(a, b, clo, chi):
+    """[a, b] * [clo, chi] for a constant enclosure with 0 < clo <= chi: two products."""
+    lo = a * (clo if a >= 0.0 else chi)
+    hi = b * (chi if b >= 0.0 else clo)
     return dn(lo), up(hi)
+
+
+@njit
+def i_scale2(a, b, c):
+    """[a, b] * c for c = 2**k, k >= 1 (exact unless it overflows: no widening, an
+    overflowed bound is made sound: +inf as a lower bound becomes DBL_MAX)."""
+    lo = a * c
+    hi = b * c
+    return (_MAX if lo == _INF else lo), (-_MAX if hi == -_INF else hi)
 
 
 @njit
@@ -261,42 +300,133 @@ def i_log(a, b):
     return dn_elem(math.log(a)), up_elem(math.log(b)), 0
 
 
-@njit
+@njit(inline="always")
 def _contains_shift(a, b, shift):
-    # is there an integer k with shift + 2 pi k in [a, b] (with a safety margin)?
+    # is there an integer k with shift + 2 pi k in [a, b] (with a safety margin)? The
+    # margin tol (1e-14 relative) dwarfs the rounding of the quotient (a few 1e-16
+    # relative), so a k missed by rounding lies outside [a, b] anyway. np.floor keeps it in
+    # floats (no int conversion, vectorizable).
     tol = (abs(a) + abs(b)) * 1e-14 + _TINY
-    k = math.floor((b + tol - shift) / _TWO_PI)
+    k = np.floor((b + tol - shift) * _INV_TWO_PI)
     return shift + _TWO_PI * k >= a - tol
 
 
+# sin and cos of an interval, in two stages so that generated kernels vectorize:
+# ``sincos_raw`` makes the only libm calls (two at the midpoint of a narrow interval, four at
+# the endpoints of a wide one), ``sincos_finish`` turns them into enclosures with plain
+# arithmetic. Both stages are also combined in ``i_sin``, ``i_cos``, ``i_sincos``.
+_NARROW = 0.5          # widths below this use the midpoint form
+_LIBM_ERR = 2.0 ** -48  # trusted absolute error of libm sin / cos (|values| <= 1)
+_R_PAD = 1.0 + 2.0 ** -50  # b - m and m - a carry one rounding each
+_POLY_ERR = 2.0 ** -50  # float evaluation of the cos r / sin r polynomials below
+
+
 @njit
-def i_cos(a, b):
-    if not (b - a < 6.0):          # wide, infinite or NaN bounds
-        return -1.0, 1.0
-    ca = math.cos(a)
-    cb = math.cos(b)
-    lo = max(-1.0, dn_elem(min(ca, cb)))
-    hi = min(1.0, up_elem(max(ca, cb)))
-    if _contains_shift(a, b, 0.0):
+def sincos_raw(a, b):
+    """libm values for ``sincos_finish``: (sin m, cos m, 0, 0) on a narrow interval,
+    (sin a, sin b, cos a, cos b) on a wide one (nothing computed when wider than 6)."""
+    if b - a < _NARROW:
+        m = 0.5 * a + 0.5 * b
+        return math.sin(m), math.cos(m), 0.0, 0.0
+    if b - a < 6.0:
+        return math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@njit(inline="always")
+def _cos_sin_small(r):
+    """cos r and sin r for 0 <= r <= 0.2501 (Taylor polynomials in Horner form; the
+    remainders r^14/14! and r^15/15! are below 1e-19, the float evaluation errs by a few
+    1e-17 on top of 1), as plain floats with absolute error below _POLY_ERR."""
+    z = r * r
+    c = 1.0 + z * (-0.5 + z * (4.1666666666666664e-02 + z * (-1.388888888888889e-03 + z * (
+        2.48015873015873e-05 + z * (-2.755731922398589e-07 + z * 2.08767569878681e-09)))))
+    s = r * (1.0 + z * (-0.16666666666666666 + z * (8.333333333333333e-03 + z * (
+        -1.984126984126984e-04 + z * (2.7557319223985893e-06 + z * (
+            -2.505210838544172e-08 + z * 1.6059043836821613e-10))))))
+    return c, s
+
+
+@njit(inline="always")
+def _sin_narrow(rl, rh, s, c, cl, sl, ch, sh):
+    """sin over [m - rl, m + rh] (rl, rh <= 0.2501) from s = sin m, c = cos m (libm) and
+    cl, sl = cos rl, sin rl, ch, sh = cos rh, sin rh (polynomials):
+    sin(m - rl) = s cos rl - c sin rl, sin(m + rh) = s cos rh + c sin rh, and the
+    derivative cos(m - rl) = c cos rl + s sin rl, cos(m + rh) = c cos rh - s sin rh, each
+    with an error bound e. The derivative changes sign at most once over a length < pi, so
+    the range is the hull of the end values, widened to +-1 where a maximum or minimum may
+    lie inside; intersected with the second-order form around m."""
+    e = (3.0 * _LIBM_ERR + 2.0 * _POLY_ERR) * 1.0001
+    f_lo = s * cl - c * sl           # sin(m - rl)
+    f_hi = s * ch + c * sh           # sin(m + rh)
+    g_lo = c * cl + s * sl           # cos(m - rl)
+    g_hi = c * ch - s * sh           # cos(m + rh)
+    lo = dn(min(f_lo, f_hi) - e)
+    hi = up(max(f_lo, f_hi) + e)
+    if g_lo > -e and g_hi < e:    # the derivative may go from + to -: a maximum inside
         hi = 1.0
-    if _contains_shift(a, b, _PI):
+    if g_lo < e and g_hi > -e:    # from - to +: a minimum inside
         lo = -1.0
-    return lo, hi
+    # |sin x - s| <= |c| r + r^2 / 2 min(1, |s| + r) + the libm errors, r = max(rl, rh):
+    # tight where the derivative is near 0 at both ends (a tiny interval at an extremum)
+    r = max(rl, rh)
+    t = ((abs(c) + _LIBM_ERR) * r + 0.5 * r * r * min(1.0, abs(s) + r + _LIBM_ERR)
+         + _LIBM_ERR) * 1.0001
+    lo = max(lo, dn(s - t))
+    hi = min(hi, up(s + t))
+    return max(-1.0, lo), min(1.0, hi)
+
+
+@njit(inline="always")
+def sincos_finish(a, b, r0, r1, r2, r3):
+    """Enclosures (slo, shi, clo, chi) of sin and cos over [a, b] from ``sincos_raw``.
+    Branch-free (both forms are computed and one is selected) so that it vectorizes."""
+    w = b - a
+    # narrow: midpoint form (r0, r1 = sin m, cos m)
+    m = 0.5 * a + 0.5 * b
+    rl = max(m - a, 0.0) * _R_PAD   # [a, b] is within [m - rl, m + rh]
+    rh = max(b - m, 0.0) * _R_PAD
+    cl, sl = _cos_sin_small(rl)
+    ch, sh = _cos_sin_small(rh)
+    nslo, nshi = _sin_narrow(rl, rh, r0, r1, cl, sl, ch, sh)
+    # cos x = sin(x + pi/2): sin(m + pi/2) = cos m, cos(m + pi/2) = -sin m
+    nclo, nchi = _sin_narrow(rl, rh, r1, -r0, cl, sl, ch, sh)
+    # wide: endpoint values (r0, r1 = sin a, sin b; r2, r3 = cos a, cos b) and extrema
+    wslo = max(-1.0, dn_elem(min(r0, r1)))
+    wshi = min(1.0, up_elem(max(r0, r1)))
+    wclo = max(-1.0, dn_elem(min(r2, r3)))
+    wchi = min(1.0, up_elem(max(r2, r3)))
+    wshi = 1.0 if _contains_shift(a, b, _HALF_PI) else wshi
+    wslo = -1.0 if _contains_shift(a, b, -_HALF_PI) else wslo
+    wchi = 1.0 if _contains_shift(a, b, 0.0) else wchi
+    wclo = -1.0 if _contains_shift(a, b, _PI) else wclo
+    narrow = w < _NARROW
+    slo = nslo if narrow else wslo
+    shi = nshi if narrow else wshi
+    clo = nclo if narrow else wclo
+    chi = nchi if narrow else wchi
+    full = not (w < 6.0)           # wide, infinite or NaN bounds
+    return (-1.0 if full else slo), (1.0 if full else shi), (-1.0 if full else clo), \
+        (1.0 if full else chi)
+
+
+@njit
+def i_sincos(a, b):
+    """Enclosures of sin and cos over one interval: ``(slo, shi, clo, chi)``."""
+    r0, r1, r2, r3 = sincos_raw(a, b)
+    return sincos_finish(a, b, r0, r1, r2, r3)
 
 
 @njit
 def i_sin(a, b):
-    if not (b - a < 6.0):
-        return -1.0, 1.0
-    sa = math.sin(a)
-    sb = math.sin(b)
-    lo = max(-1.0, dn_elem(min(sa, sb)))
-    hi = min(1.0, up_elem(max(sa, sb)))
-    if _contains_shift(a, b, _HALF_PI):
-        hi = 1.0
-    if _contains_shift(a, b, -_HALF_PI):
-        lo = -1.0
-    return lo, hi
+    slo, shi, _, _ = i_sincos(a, b)
+    return slo, shi
+
+
+@njit
+def i_cos(a, b):
+    _, _, clo, chi = i_sincos(a, b)
+    return clo, chi
 
 
 @njit
