@@ -218,3 +218,58 @@ def test_large_determinant_enclosed_from_generated_entries():
                     assert dlo[k] <= d <= dhi[k]
         if rel == 1e-4:
             assert np.mean((dlo > 0) | (dhi < 0)) > 0.9
+
+
+def test_libm_kernels_split_into_a_call_loop_and_a_vectorizable_loop():
+    """Kernels calling libm (sin, cos, exp, log) run in blocks: a first loop with the calls
+    only, a second call-free loop with all the interval arithmetic (it vectorizes). Nested
+    transcendental chains, shared sin/cos of one argument, domain flags (log) and block
+    boundaries (N not a multiple of the block) must all survive the split: enclosures are
+    checked against mpmath at 50 digits, and the flags against the domain."""
+    x, y, z = sympy.symbols("x y z")
+    exprs = [sympy.sin(sympy.sqrt(x)) * sympy.cos(y) + sympy.exp(sympy.cos(y)) * sympy.log(x),
+             sympy.sin(y) ** 2 + sympy.cos(y) ** 2 - 1 + z * sympy.sin(x * y),
+             x * y - z]
+    V = [x, y, z]
+    src = interval_source(exprs, V, mean_value=True)
+    first, second = src.split("for j in range(", 2)[1:]
+    assert "sincos_raw(" in first and "i_exp(" in first and "i_log(" in first
+    for call in ("sincos_raw(", "i_exp(", "i_log(", "math."):
+        assert call not in second, call
+    # sin and cos of one argument share one pair of libm calls: one call per distinct
+    # argument (sqrt(x), y, x*y) in the natural form, again at the midpoint for the mean
+    # value form, none more for the gradient (it reuses the natural form's)
+    assert interval_source(exprs, V, mean_value=False).count("sincos_raw(") == 3
+    assert src.count("sincos_raw(") == 6
+    rng = np.random.default_rng(5)
+    n = 1500                                       # three blocks, the last one partial
+    lo = np.array([0.1, -3.0, -2.0])
+    hi = np.array([4.0, 3.0, 2.0])
+    blo, bhi = _random_boxes(rng, lo, hi, n, 0.02)
+    blo[0, :100] = -0.5                            # partly outside the domain of log, sqrt
+    f = IntervalFunction(exprs, V, mean_value=True)
+    out_lo, out_hi, flag = f(blo, bhi)
+    assert np.all(flag[:100] != 0) and np.all(flag[100:] == 0)
+    ok = slice(100, n)
+    bad = _check_enclosures(exprs, V, blo[:, ok], bhi[:, ok], out_lo[:, ok], out_hi[:, ok],
+                            rng, npts=2)
+    assert not bad, bad[:3]
+    # the same boxes one by one (no block split) give the same bounds, bit for bit
+    for k in (0, 511, 512, 1023, 1024, n - 1):
+        l1, h1, f1 = f(blo[:, k:k + 1], bhi[:, k:k + 1])
+        assert l1[:, 0].tolist() == out_lo[:, k].tolist()
+        assert h1[:, 0].tolist() == out_hi[:, k].tolist() and f1[0] == flag[k]
+
+
+def test_cached_package_kernels_depend_on_the_interval_arithmetic():
+    """numba invalidates a cached function only when its own file changes; the kernels of
+    intervalws inline interval.py, so their cache stamp also holds its hash."""
+    from numba.core.caching import FunctionCache
+
+    from intervalws import _numba, solve
+    if _numba.PURE_PYTHON:
+        pytest.skip("no numba cache in pure Python mode")
+    loc = FunctionCache(solve.krawczyk.py_func)._impl._locator
+    assert type(loc).__name__ == "DependencyStampedLocator"
+    assert loc.get_source_stamp()[1] == _numba.dependency_hash()
+    assert len(_numba.dependency_hash()) == 16

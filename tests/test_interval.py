@@ -875,3 +875,37 @@ def test_pure_python_path():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "PURE-OK" in proc.stdout
+
+
+def test_small_angle_polynomials_within_their_error_bound():
+    """The narrow-interval sin/cos enclosures rest on cos r, sin r polynomials for
+    0 <= r <= 0.2501 with absolute error below _POLY_ERR: checked on a dense grid against
+    mpmath (40 digits), including both ends."""
+    import intervalws.interval as II
+    rs = [0.2501 * k / 4000 for k in range(4001)] + [0.2501, 1e-300, 1e-8]
+    worst = M.mpf(0)
+    with M.workdps(40):
+        for r in rs:
+            c, s = II._cos_sin_small(float(r))
+            rr = M.mpf(float(r))
+            worst = max(worst, abs(M.mpf(c) - M.cos(rr)), abs(M.mpf(s) - M.sin(rr)))
+    assert worst < II._POLY_ERR / 4, worst
+
+
+@cfg(300)
+@given(a=st.floats(-1e5, 1e5), w=st.floats(0.0, 0.4999))
+def test_sincos_narrow_form_encloses(a, w):
+    """The midpoint form used for intervals narrower than 0.5 (two libm calls) encloses
+    sin and cos at the endpoints, the midpoint and at extrema inside (mpmath)."""
+    b = a + w
+    slo, shi, clo, chi = I.i_sincos(a, b)
+    with M.workdps(40):
+        pts = [M.mpf(a), M.mpf(b), (M.mpf(a) + M.mpf(b)) / 2]
+        k0 = M.floor((M.mpf(a) - M.pi) / (M.pi / 2))
+        for k in range(int(k0), int(k0) + 6):
+            e = k * M.pi / 2
+            if M.mpf(a) <= e <= M.mpf(b):
+                pts.append(e)
+        for p in pts:
+            assert M.mpf(slo) <= M.sin(p) <= M.mpf(shi), (a, b, slo, shi)
+            assert M.mpf(clo) <= M.cos(p) <= M.mpf(chi), (a, b, clo, chi)
