@@ -266,8 +266,22 @@ class IntervalPrinter(Printer):
             raw = ", ".join(f"{w}_{k}" for k in range(4))
             # the libm calls alone, then plain arithmetic (see _split_libm)
             self.lines.append(f"{raw} = sincos_raw({self._ab(a)})")
-            self.lines.append(f"{s}_lo, {s}_hi, {c}_lo, {c}_hi = "
-                              f"sincos_finish({self._ab(a)}, {raw})")
+            # sincos_finish step by step: small functions LLVM inlines, so the loop
+            # vectorizes without numba-level inlining (slow to compile)
+            A, r = self._ab(a), [f"{w}_{k}" for k in range(4)]
+            self.lines.append(f"{w}_rl, {w}_rh = _sc_radii({A})")
+            self.lines.append(f"{w}_cl, {w}_sl = _cos_sin_small({w}_rl)")
+            self.lines.append(f"{w}_ch, {w}_sh = _cos_sin_small({w}_rh)")
+            polys = f"{w}_cl, {w}_sl, {w}_ch, {w}_sh"
+            self.lines.append(f"{w}_ns_lo, {w}_ns_hi = _sin_narrow({w}_rl, {w}_rh, {r[0]}, "
+                              f"{r[1]}, {polys})")
+            self.lines.append(f"{w}_nc_lo, {w}_nc_hi = _sin_narrow({w}_rl, {w}_rh, {r[1]}, "
+                              f"-{r[0]}, {polys})")
+            self.lines.append(f"{w}_ws_lo, {w}_ws_hi = _sin_wide({A}, {r[0]}, {r[1]})")
+            self.lines.append(f"{w}_wc_lo, {w}_wc_hi = _cos_wide({A}, {r[2]}, {r[3]})")
+            self.lines.append(f"{s}_lo, {s}_hi, {c}_lo, {c}_hi = _sc_pick({A}, "
+                              f"{w}_ns_lo, {w}_ns_hi, {w}_nc_lo, {w}_nc_hi, "
+                              f"{w}_ws_lo, {w}_ws_hi, {w}_wc_lo, {w}_wc_hi)")
             self.memo[key] = (s, c)
         return self.memo[key]
 

@@ -44,7 +44,8 @@ __all__ = [
     "dn", "up", "dn_elem", "up_elem", "i_add", "i_sub", "i_neg", "i_mul", "i_sqr",
     "i_pown", "i_inv", "i_div", "i_sqrt", "i_exp", "i_log", "i_sin", "i_cos", "i_abs",
     "i_min", "i_max", "i_hull", "i_intersect", "i_add_const", "i_mul_const", "i_mid",
-    "i_scale", "i_scale_neg", "i_scale2", "i_scale_iv", "i_sincos", "sincos_raw", "sincos_finish",
+    "i_scale", "i_scale_neg", "i_scale2", "i_scale_iv", "i_sincos", "sincos_raw", "sincos_finish", "_sc_radii", "_cos_sin_small", "_sin_narrow", "_sin_wide", "_cos_wide",
+    "_sc_pick",
     "raw_kernels",
 ]
 
@@ -300,15 +301,19 @@ def i_log(a, b):
     return dn_elem(math.log(a)), up_elem(math.log(b)), 0
 
 
-@njit(inline="always")
+@njit
 def _contains_shift(a, b, shift):
     # is there an integer k with shift + 2 pi k in [a, b] (with a safety margin)? The
     # margin tol (1e-14 relative) dwarfs the rounding of the quotient (a few 1e-16
-    # relative), so a k missed by rounding lies outside [a, b] anyway. np.floor keeps it in
-    # floats (no int conversion, vectorizable).
+    # relative), so a k missed by rounding lies outside [a, b] anyway. floor(q) by the
+    # 1.5 * 2**52 rounding trick (plain float operations: the loop vectorizes, which a call
+    # to floor does not allow here); for |q| >= 2**50 the answer is "yes" (conservative:
+    # the margin is then wider than a period anyway).
     tol = (abs(a) + abs(b)) * 1e-14 + _TINY
-    k = np.floor((b + tol - shift) * _INV_TWO_PI)
-    return shift + _TWO_PI * k >= a - tol
+    q = (b + tol - shift) * _INV_TWO_PI
+    r = (q + 6755399441055744.0) - 6755399441055744.0
+    k = r - 1.0 if r > q else r
+    return (shift + _TWO_PI * k >= a - tol) or not (abs(q) < 1125899906842624.0)
 
 
 # sin and cos of an interval, in two stages so that generated kernels vectorize:
@@ -333,7 +338,7 @@ def sincos_raw(a, b):
     return 0.0, 0.0, 0.0, 0.0
 
 
-@njit(inline="always")
+@njit
 def _cos_sin_small(r):
     """cos r and sin r for 0 <= r <= 0.2501 (Taylor polynomials in Horner form; the
     remainders r^14/14! and r^15/15! are below 1e-19, the float evaluation errs by a few
@@ -347,7 +352,7 @@ def _cos_sin_small(r):
     return c, s
 
 
-@njit(inline="always")
+@njit
 def _sin_narrow(rl, rh, s, c, cl, sl, ch, sh):
     """sin over [m - rl, m + rh] (rl, rh <= 0.2501) from s = sin m, c = cos m (libm) and
     cl, sl = cos rl, sin rl, ch, sh = cos rh, sin rh (polynomials):
@@ -377,29 +382,37 @@ def _sin_narrow(rl, rh, s, c, cl, sl, ch, sh):
     return max(-1.0, lo), min(1.0, hi)
 
 
-@njit(inline="always")
-def sincos_finish(a, b, r0, r1, r2, r3):
-    """Enclosures (slo, shi, clo, chi) of sin and cos over [a, b] from ``sincos_raw``.
-    Branch-free (both forms are computed and one is selected) so that it vectorizes."""
-    w = b - a
-    # narrow: midpoint form (r0, r1 = sin m, cos m)
+@njit
+def _sin_wide(a, b, sa, sb):
+    """sin over a wide [a, b] from the endpoint values and the extrema inside."""
+    lo = max(-1.0, dn_elem(min(sa, sb)))
+    hi = min(1.0, up_elem(max(sa, sb)))
+    hi = 1.0 if _contains_shift(a, b, _HALF_PI) else hi
+    lo = -1.0 if _contains_shift(a, b, -_HALF_PI) else lo
+    return lo, hi
+
+
+@njit
+def _cos_wide(a, b, ca, cb):
+    """cos over a wide [a, b] from the endpoint values and the extrema inside."""
+    lo = max(-1.0, dn_elem(min(ca, cb)))
+    hi = min(1.0, up_elem(max(ca, cb)))
+    hi = 1.0 if _contains_shift(a, b, 0.0) else hi
+    lo = -1.0 if _contains_shift(a, b, _PI) else lo
+    return lo, hi
+
+
+@njit
+def _sc_radii(a, b):
     m = 0.5 * a + 0.5 * b
     rl = max(m - a, 0.0) * _R_PAD   # [a, b] is within [m - rl, m + rh]
     rh = max(b - m, 0.0) * _R_PAD
-    cl, sl = _cos_sin_small(rl)
-    ch, sh = _cos_sin_small(rh)
-    nslo, nshi = _sin_narrow(rl, rh, r0, r1, cl, sl, ch, sh)
-    # cos x = sin(x + pi/2): sin(m + pi/2) = cos m, cos(m + pi/2) = -sin m
-    nclo, nchi = _sin_narrow(rl, rh, r1, -r0, cl, sl, ch, sh)
-    # wide: endpoint values (r0, r1 = sin a, sin b; r2, r3 = cos a, cos b) and extrema
-    wslo = max(-1.0, dn_elem(min(r0, r1)))
-    wshi = min(1.0, up_elem(max(r0, r1)))
-    wclo = max(-1.0, dn_elem(min(r2, r3)))
-    wchi = min(1.0, up_elem(max(r2, r3)))
-    wshi = 1.0 if _contains_shift(a, b, _HALF_PI) else wshi
-    wslo = -1.0 if _contains_shift(a, b, -_HALF_PI) else wslo
-    wchi = 1.0 if _contains_shift(a, b, 0.0) else wchi
-    wclo = -1.0 if _contains_shift(a, b, _PI) else wclo
+    return rl, rh
+
+
+@njit
+def _sc_pick(a, b, nslo, nshi, nclo, nchi, wslo, wshi, wclo, wchi):
+    w = b - a
     narrow = w < _NARROW
     slo = nslo if narrow else wslo
     shi = nshi if narrow else wshi
@@ -408,6 +421,23 @@ def sincos_finish(a, b, r0, r1, r2, r3):
     full = not (w < 6.0)           # wide, infinite or NaN bounds
     return (-1.0 if full else slo), (1.0 if full else shi), (-1.0 if full else clo), \
         (1.0 if full else chi)
+
+
+@njit
+def sincos_finish(a, b, r0, r1, r2, r3):
+    """Enclosures (slo, shi, clo, chi) of sin and cos over [a, b] from ``sincos_raw``.
+    Branch-free (both forms are computed and one is selected) so that it vectorizes. The
+    code generator emits these steps one by one (small functions that LLVM inlines) rather
+    than this call."""
+    rl, rh = _sc_radii(a, b)
+    cl, sl = _cos_sin_small(rl)
+    ch, sh = _cos_sin_small(rh)
+    nslo, nshi = _sin_narrow(rl, rh, r0, r1, cl, sl, ch, sh)
+    # cos x = sin(x + pi/2): sin(m + pi/2) = cos m, cos(m + pi/2) = -sin m
+    nclo, nchi = _sin_narrow(rl, rh, r1, -r0, cl, sl, ch, sh)
+    wslo, wshi = _sin_wide(a, b, r0, r1)
+    wclo, wchi = _cos_wide(a, b, r2, r3)
+    return _sc_pick(a, b, nslo, nshi, nclo, nchi, wslo, wshi, wclo, wchi)
 
 
 @njit
