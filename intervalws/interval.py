@@ -495,9 +495,11 @@ def i_mid(a, b):
     if a == -_INF and b == _INF:
         return 0.0
     if a == -_INF:
-        return b - abs(b) - 1.0
+        m = b - abs(b) - 1.0
+        return m if m > -_INF else b      # overflow near -max: b itself is a finite point
     if b == _INF:
-        return a + abs(a) + 1.0
+        m = a + abs(a) + 1.0
+        return m if m < _INF else a
     m = 0.5 * a + 0.5 * b
     if m < a:
         return a

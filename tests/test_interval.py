@@ -25,7 +25,7 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from mpmath.ctx_mp import MPContext
 
@@ -598,6 +598,8 @@ def test_lattice_ops(x, y, tx, ty):
 
 @cfg(100)
 @given(x=intervals(allow_inf=True))
+@example(x=(-math.inf, -8.98846567431158e+307))      # b - |b| - 1 overflows to -inf
+@example(x=(8.98846567431158e+307, math.inf))
 def test_mid_is_a_point_of_the_interval(x):
     a, b = x
     m = I.i_mid(a, b)
