@@ -154,9 +154,9 @@ class _Kinematics:
         detJ = detB if kind == "pose" else detA
         self.V = [sympy.Symbol(f"v_traj_{i}") for i in range(len(self.D))]
         Vm = sympy.Matrix(self.V)
-        gD = sympy.Matrix([[sympy.diff(detA, d) for d in self.D]])
-        gU = sympy.Matrix([[sympy.diff(detA, u) for u in self.U]])
         if self.m <= 4:
+            gD = sympy.Matrix([[sympy.diff(detA, d) for d in self.D]])
+            gU = sympy.Matrix([[sympy.diff(detA, u) for u in self.U]])
             adj = J.adjugate(method="berkowitz")
             hnum = detJ * (gD * Vm)[0, 0] - (gU * adj * (JD * Vm))[0, 0]
             self.has_derivative = True
@@ -164,7 +164,10 @@ class _Kinematics:
             hnum = sympy.Integer(0)
             self.has_derivative = False
         self.diag = [J[i, i] for i in range(self.m)]
-        self.ext_mv = _Lazy(IntervalFunction([detA, detB], self.D + self.U, mean_value=True))
+        self.ext_mv = _Dets(model, self.D + self.U)
+        if isinstance(detJ, sympy.Determinant):
+            # only the sign of g' uses det J, and g' is not enclosed for such systems
+            detJ = sympy.Integer(1)
         self.ext_nat = _Lazy(IntervalFunction([hnum, detJ] + self.diag,
                                               self.D + self.U + self.V, mean_value=False))
         self.legs = None
@@ -180,6 +183,59 @@ class _Kinematics:
                                                       self.D + self.U + self.V,
                                                       mean_value=False))
         self.E = E
+
+
+class _Dets:
+    """det A and det B over boxes of the model's variables, called like an
+    :class:`IntervalFunction` (rows: det A, det B). An expanded determinant is enclosed by
+    its mean-value form; one that :attr:`intervalws.Model.det_A` leaves unevaluated
+    (``sympy.Determinant``: large systems such as the 6x6 A of a 3-RPS operation mode) by
+    interval Gaussian elimination on the enclosures of the matrix entries
+    (:func:`intervalws.solve.interval_det`, as the maps do), the entries enclosed by their
+    mean-value forms."""
+
+    def __init__(self, model, variables):
+        self.rows = []               # per determinant: ("expr", index) or ("det", a, b)
+        exprs, entries = [], []
+        for d, M in ((model.det_A, model.A), (model.det_B, model.B)):
+            if isinstance(d, sympy.Determinant):
+                ent = list(M)
+                self.rows.append(("det", len(entries), len(entries) + len(ent)))
+                entries += ent
+            else:
+                self.rows.append(("expr", len(exprs)))
+                exprs.append(d)
+        self.f = _Lazy(IntervalFunction(exprs, variables, mean_value=True)) if exprs else None
+        self.e = (_Lazy(IntervalFunction(entries, variables, mean_value=True))
+                  if entries else None)
+        self.exprs = [None] * len(self.rows)
+
+    def __call__(self, lo, hi):
+        from ._numba import call
+        from .solve import interval_det
+        N = np.shape(lo)[1]
+        out_lo = np.empty((len(self.rows), N))
+        out_hi = np.empty((len(self.rows), N))
+        flag = np.zeros(N, dtype=np.int64)
+        if self.f is not None:
+            flo, fhi, ff = self.f(lo, hi)
+            flag |= ff
+        if self.e is not None:
+            elo, ehi, fe = self.e(lo, hi)
+            flag |= fe
+        for r, row in enumerate(self.rows):
+            if row[0] == "expr":
+                out_lo[r], out_hi[r] = flo[row[1]], fhi[row[1]]
+            else:
+                dlo, dhi = np.empty(N), np.empty(N)
+                if N:
+                    call(interval_det, N, np.ascontiguousarray(elo[row[1]:row[2]]),
+                         np.ascontiguousarray(ehi[row[1]:row[2]]), dlo, dhi)
+                # an entry without a finite enclosure gives no determinant
+                nan = ~(np.isfinite(dlo) & np.isfinite(dhi))
+                dlo[nan], dhi[nan] = -np.inf, np.inf
+                out_lo[r], out_hi[r] = dlo, dhi
+        return out_lo, out_hi, flag
 
 
 _KIN_CACHE = {}
