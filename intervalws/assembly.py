@@ -18,6 +18,13 @@ map and then proves it.
    goal sheet. Boxes without a certified count still carry their sheets, so the chain can
    cross a fold curve on a branch that does not fold there. No chain: ``found=False``
    ("at this resolution").
+   Without a map (``search="branch"``) the chain is grown from the start instead: a flood
+   fill of the start's branch over a grid of joint cells, each node a Krawczyk-proved pose
+   box of one root over its cell with det A of the start's sign, linked to the cell it came
+   from by containment, until a node at the joint point's cell holds the goal. Only the
+   followed aspect is proved, not every DKP solution of every box (the 3-RPS, whose
+   6-unknown Krawczyk test needs joint boxes of a few thousandths, cannot afford a complete
+   map around a cusp).
 3. **Polyline.** Joint point, centres of the shared faces of consecutive boxes of the chain,
    joint point again (each segment lies in one box); straight shortcuts are taken while
    they stay inside the chain's boxes.
@@ -520,8 +527,8 @@ def _certify(model, point, names, poly, start, goal, tol, max_pieces):
 # ---------------------------------------------------------------------------------------------
 
 def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None, eps=0.05,
-                            paving=None, certify=True, simplify=True, tol=1e-6,
-                            max_pieces=200000):
+                            paving=None, search="map", certify=True, simplify=True, tol=1e-6,
+                            max_pieces=200000, max_nodes=200000):
     """A non-singular path joining two DKP solutions of the same joint values.
 
     Parameters
@@ -536,10 +543,20 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     slice, box, eps : the joint-space map to search (see
         :func:`intervalws.map_joint_space`); ignored when ``paving`` is given
     paving : an existing ``map_joint_space(..., signs=["detA"])`` result to search
+    search : ``"map"`` (default): the sheet graph of a joint-space map (``paving``, or
+        ``map_joint_space(model, eps, slice=slice, box=box)``); ``"branch"``: no map, the
+        start's branch is followed by a flood fill over a grid of joint cells of width
+        ``eps`` covering ``box`` (every free joint bounded), the joint point at the centre
+        of a cell; a node is a cell with a Krawczyk-proved pose box of one root, det A of
+        the start's sign proved on it, linked to the cell it came from by containment (one
+        branch). For robots whose complete maps are too expensive (the 3-RPS: every DKP
+        solution of every box must be proved, where the path needs one). ``start`` and
+        ``goal`` are then pose dicts.
     certify : bool, prove the path (segments by :func:`intervalws.check_trajectory`)
     simplify : bool, take straight shortcuts inside the chain's boxes (fewer segments)
     tol : float, time tolerance of the segment checks (0 < tol <= 1e-6)
     max_pieces : int, limit of the continuation per segment
+    max_nodes : int, limit of the branch search (``search="branch"``)
 
     Returns
     -------
@@ -575,6 +592,11 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     """
     from .maps import _as_model, map_joint_space
     model = _as_model(model)
+    if search not in ("map", "branch"):
+        raise ValueError(f"search must be 'map' or 'branch', got {search!r}")
+    if search == "branch":
+        return _find_by_branch(model, joints, start, goal, slice, box, eps, certify,
+                               simplify, tol, max_pieces, max_nodes)
     if paving is None:
         if box is not None and not isinstance(box, dict):
             raise ValueError(f"box must be a dict name -> (lo, hi), got {box!r}")
@@ -611,10 +633,7 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     res = AssemblyPath(found=False, reason="", joints={n: float(q[n]) for n in names},
                        start=s0, goal=s1, joint_names=names, paving=paving)
     if s0.sign != s1.sign:
-        res.reason = (f"start and goal have opposite det A signs ({s0.sign:+d} / "
-                      f"{s1.sign:+d}): det A is continuous along any motion, so every path "
-                      f"joining them crosses a parallel singularity (det A = 0); no path "
-                      f"exists inside one aspect")
+        res.reason = _opposite(s0, s1)
         return res
     res.sign = s0.sign
     for s, what in ((s0, "start"), (s1, "goal")):
@@ -636,9 +655,19 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
         return res
     chain = np.asarray(chain, np.int64)
     boxes = box_of[chain]
-    pts = _polyline(paving, boxes, p)
+    res.sheets, res.boxes = chain, boxes
+    res.reason = f"chain of {len(chain)} sheets over {np.unique(boxes).size} boxes"
+    return _finish(res, model, point, q, names, free, paving, boxes, p, simplify, certify,
+                   tol, max_pieces)
+
+
+def _finish(res, model, point, q, names, free, cells, boxes, p, simplify, certify, tol,
+            max_pieces):
+    """Polyline through the chain's boxes, then its proof (both search modes)."""
+    s0, s1 = res.start, res.goal
+    pts = _polyline(cells, boxes, p)
     if simplify:
-        pts = _shortcut(paving, boxes, pts)
+        pts = _shortcut(cells, boxes, pts)
     # full joint vectors (slice joints constant); end points exactly the joint point
     poly = np.empty((len(pts), len(names)))
     exact_rows = []
@@ -653,15 +682,244 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
         exact_rows.append(full)
         poly[k] = [float(v) for v in full]
     res.found = True
-    res.sheets, res.boxes, res.polyline = chain, boxes, poly
-    res.reason = (f"chain of {len(chain)} sheets over {np.unique(boxes).size} boxes, "
-                  f"{len(poly) - 1} segments")
+    res.polyline = poly
+    res.reason = res.reason + f", {len(poly) - 1} segments"
     if certify:
         ok, why, segs, proofs, end = _certify(model, point, names, exact_rows, s0, s1, tol,
                                               max_pieces)
         res.certified, res.segments, res.proofs, res.end = ok, segs, proofs, end
         res.reason = res.reason + "; " + why
     return res
+
+
+def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simplify, tol,
+                    max_pieces, max_nodes):
+    """``search="branch"``: see :func:`find_assembly_mode_path`."""
+    names = list(model.joint_names)
+    slice_ = dict(slice_ or {})
+    for k in slice_:
+        if k not in names:
+            raise ValueError(f"slice names {k!r}, which is not a joint of {model.name} "
+                             f"(expected {names})")
+    free = [n for n in names if n not in slice_]
+    if not isinstance(box, dict) or sorted(box) != sorted(free):
+        raise ValueError(f"search='branch' needs box = {{name: (lo, hi)}} for every free "
+                         f"joint {free}, got {box!r}")
+    bx = {}
+    for n in free:
+        try:
+            lo, hi = (float(v) for v in box[n])
+        except (TypeError, ValueError):
+            raise ValueError(f"box[{n!r}] must be (lo, hi), got {box[n]!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"box[{n!r}] must be finite with lo < hi, got {box[n]!r}")
+        bx[n] = (lo, hi)
+    try:
+        h = float(eps)
+    except (TypeError, ValueError):
+        raise ValueError(f"eps must be a number (the cell width), got {eps!r}") from None
+    if not (math.isfinite(h) and h > 0):
+        raise ValueError(f"eps must be positive, got {eps!r}")
+
+    class _Frame:                      # what _joint_point checks: slice and box
+        meta = {"slice": {k: str(_exact(v, f"slice[{k!r}]")) for k, v in slice_.items()}}
+        variables = free
+        box_lo = np.array([bx[n][0] for n in free])
+        box_hi = np.array([bx[n][1] for n in free])
+
+    q = _joint_point(model, joints, _Frame)
+    point = _Point(model, q)
+    p = np.array([float(q[n]) for n in free])
+    for what, spec in (("start", start), ("goal", goal)):
+        if not isinstance(spec, dict):
+            raise ValueError(f"{what} must be a dict of pose values with search='branch' "
+                             f"(indices refer to the sheets of a map), got {spec!r}")
+    s0 = point.solution(start, "start")
+    s1 = point.solution(goal, "goal")
+    if not _disjoint(*s0.enclosure, *s1.region, point.periodic):
+        raise ValueError("start and goal are the same DKP solution")
+    res = AssemblyPath(found=False, reason="", joints={n: float(q[n]) for n in names},
+                       start=s0, goal=s1, joint_names=names)
+    if s0.sign != s1.sign:
+        res.reason = _opposite(s0, s1)
+        return res
+    res.sign = s0.sign
+    chain, n_nodes, why = _branch_search(point, q, free, p, bx, h, s0, s1, max_nodes)
+    if chain is None:
+        res.reason = f"no path found at this resolution: {why}"
+        return res
+    cells = _Cells(*chain)
+    boxes = np.arange(len(chain[0]), dtype=np.int64)
+    res.boxes = boxes
+    res.sheets = boxes
+    res.reason = (f"branch search: chain of {len(boxes)} cells of width {h} "
+                  f"({n_nodes} nodes explored)")
+    return _finish(res, model, point, q, names, free, cells, boxes, p, simplify, certify,
+                   tol, max_pieces)
+
+
+def _opposite(s0, s1):
+    return (f"start and goal have opposite det A signs ({s0.sign:+d} / {s1.sign:+d}): det A "
+            f"is continuous along any motion, so every path joining them crosses a parallel "
+            f"singularity (det A = 0); no path exists inside one aspect")
+
+
+class _Cells:
+    """Leaf boxes of the branch search (``lower``, ``upper``: (n, d)), shaped like a paving
+    for :func:`_polyline` and :func:`_shortcut`."""
+
+    def __init__(self, lower, upper):
+        self.lower, self.upper = lower, upper
+
+
+def _branch_search(point, q, free, p, box, h, s0, s1, max_nodes):
+    """Flood fill of the start's branch over a grid of joint cells (no map).
+
+    The cells have width ``h`` in every free joint, the joint point at the centre of one of
+    them, and cover ``box``. A node is a cell with a box ``C`` of the pose for which
+    Krawczyk proves one root for every joint value of the cell (``K`` holds it), with the
+    aspect's det A sign proved on (cell, ``K``) and ``K`` inside the model's pose box. A node
+    spreads to a face neighbour ``b`` when the new ``C`` over ``b`` contains its ``K``: on the
+    shared face the two roots are then the same (one branch). The start node holds the start's
+    ``K`` at the joint point, the search stops at a node of the same cell whose ``C`` holds
+    the goal's ``K``. Like the map, this only guides the search: the proof is separate.
+
+    Returns (cell chain (n, d) lower, upper or None, number of nodes, reason)."""
+    kin = point.kin
+    pb = kin.problem
+    jn = list(point.kin.D_names)
+    fi = np.array([jn.index(n) for n in free])
+    d = len(free)
+    lo_box = np.array([box[n][0] for n in free], float)
+    hi_box = np.array([box[n][1] for n in free], float)
+    imin = np.ceil((lo_box - p) / h - 0.5).astype(np.int64)
+    imax = np.floor((hi_box - p) / h + 0.5).astype(np.int64)
+    # the cells, clipped to the box
+    def cell(ix):
+        clo = np.maximum(p + (ix - 0.5) * h, lo_box)
+        chi = np.minimum(p + (ix + 0.5) * h, hi_box)
+        return clo, chi
+
+    base_lo, base_hi = point.dlo[:, 0].copy(), point.dhi[:, 0].copy()
+    base_mid = point.d[:, 0].copy()
+    lim_lo, lim_hi = kin.limits
+    scale = 1.0 + np.abs(pb.domain_hi - pb.domain_lo)
+    sign = s0.sign
+
+    def batch(ixs, x0, kprev):
+        """Sheets over cells ``ixs`` (n, d) from float roots near x0 (m, n), each C holding
+        ``kprev`` (lo, hi) (m, n) or None. Returns (ok, C lo, C hi, K lo, K hi)."""
+        n = len(ixs)
+        Dlo = np.repeat(base_lo[:, None], n, 1)
+        Dhi = np.repeat(base_hi[:, None], n, 1)
+        Dm = np.repeat(base_mid[:, None], n, 1)
+        for k in range(n):
+            clo, chi = cell(ixs[k])
+            Dlo[fi, k], Dhi[fi, k] = clo, chi
+            Dm[fi, k] = 0.5 * clo + 0.5 * chi
+        # enclosures of the exact slice values stay as they are (fixed joints)
+        x, ok, S = pb.newton(Dm, x0)
+        rad = np.einsum("kij,jk->ik", S, 0.5 * (Dhi - Dlo))
+        good = np.zeros(n, bool)
+        Clo = np.zeros_like(x)
+        Chi = np.zeros_like(x)
+        Klo = np.zeros_like(x)
+        Khi = np.zeros_like(x)
+        todo = np.nonzero(ok & np.all(np.isfinite(x), axis=0))[0]
+        for f in (1.5, 3.0, 6.0):
+            if todo.size == 0:
+                break
+            r = f * rad[:, todo] + 1e-9 * scale[:, None]
+            clo = x[:, todo] - r
+            chi = x[:, todo] + r
+            if kprev is not None:
+                clo = np.minimum(clo, kprev[0][:, todo] - 0.01 * r)
+                chi = np.maximum(chi, kprev[1][:, todo] + 0.01 * r)
+            st, klo, khi = pb.test(Dlo[:, todo], Dhi[:, todo], clo, chi)
+            g = st == 1
+            gi = todo[g]
+            Clo[:, gi], Chi[:, gi], Klo[:, gi], Khi[:, gi] = clo[:, g], chi[:, g], klo[:, g], \
+                khi[:, g]
+            good[gi] = True
+            todo = todo[~g]
+        idx = np.nonzero(good)[0]
+        if idx.size:
+            inside = np.all((Klo[:, idx] >= lim_lo[:, None]) & (Khi[:, idx] <= lim_hi[:, None]),
+                            axis=0)
+            a_lo, a_hi, fl = kin.ext_mv(np.vstack([Dlo[:, idx], Klo[:, idx]]),
+                                        np.vstack([Dhi[:, idx], Khi[:, idx]]))
+            sg = np.where(fl != 0, 0, np.where(a_lo[0] > 0, 1, np.where(a_hi[0] < 0, -1, 0)))
+            good[idx] = inside & (sg == sign)
+        return good, Clo, Chi, Klo, Khi
+
+    zero = np.zeros((1, d), np.int64)
+    ok, Clo, Chi, Klo, Khi = batch(zero, (0.5 * s0.enclosure[0] + 0.5 * s0.enclosure[1])[:, None],
+                                   (s0.enclosure[0][:, None], s0.enclosure[1][:, None]))
+    if not ok[0] or not (np.all(s0.enclosure[0] >= Clo[:, 0])
+                         and np.all(s0.enclosure[1] <= Chi[:, 0])):
+        return None, 0, "no sheet of the start's branch over the joint point's cell " \
+            f"(width {h}): use a smaller eps"
+    cells = [zero[0]]
+    nodes_C = [(Clo[:, 0], Chi[:, 0])]
+    nodes_K = [(Klo[:, 0], Khi[:, 0])]
+    parent = [-1]
+    by_cell = {tuple(zero[0]): [0]}
+    goalK = s1.enclosure
+
+    def is_goal(k):
+        return (tuple(cells[k]) == tuple(zero[0])
+                and np.all(goalK[0] >= nodes_C[k][0]) and np.all(goalK[1] <= nodes_C[k][1]))
+
+    frontier = [0]
+    steps = [np.eye(d, dtype=np.int64)[i] * s for i in range(d) for s in (1, -1)]
+    while frontier:
+        src, tgt = [], []
+        for k in frontier:
+            for st_ in steps:
+                ix = cells[k] + st_
+                if np.any(ix < imin) or np.any(ix > imax):
+                    continue
+                src.append(k)
+                tgt.append(ix)
+        if not src:
+            break
+        src = np.array(src)
+        tgt = np.array(tgt)
+        kl = np.array([nodes_K[k][0] for k in src]).T
+        kh = np.array([nodes_K[k][1] for k in src]).T
+        ok, Clo, Chi, Klo, Khi = batch(tgt, 0.5 * kl + 0.5 * kh, (kl, kh))
+        new = []
+        for j in np.nonzero(ok)[0]:
+            key = tuple(tgt[j])
+            same = False
+            for o in by_cell.get(key, []):
+                oC, oK = nodes_C[o], nodes_K[o]
+                if (np.all(Klo[:, j] >= oC[0]) and np.all(Khi[:, j] <= oC[1])) or \
+                        (np.all(oK[0] >= Clo[:, j]) and np.all(oK[1] <= Chi[:, j])):
+                    same = True
+                    break
+            if same:
+                continue
+            cells.append(tgt[j])
+            nodes_C.append((Clo[:, j], Chi[:, j]))
+            nodes_K.append((Klo[:, j], Khi[:, j]))
+            parent.append(int(src[j]))
+            k = len(cells) - 1
+            by_cell.setdefault(key, []).append(k)
+            if is_goal(k):
+                chain = [k]
+                while parent[chain[-1]] >= 0:
+                    chain.append(parent[chain[-1]])
+                chain = chain[::-1]
+                lo = np.array([cell(cells[c])[0] for c in chain])
+                hi = np.array([cell(cells[c])[1] for c in chain])
+                return (lo, hi), len(cells), ""
+            new.append(k)
+            if len(cells) >= max_nodes:
+                return None, len(cells), f"the branch search reached max_nodes = {max_nodes}"
+        frontier = new
+    return None, len(cells), (f"the start's branch (det A {sign:+d}, {len(cells)} cells of "
+                              f"width {h}) does not reach the goal inside the box")
 
 
 def _sheet_graph(paving, model, periodic_u):
