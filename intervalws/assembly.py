@@ -102,7 +102,8 @@ class AssemblyPath:
     proofs : list of dict, per segment: the continuation's own verdict (``ok``, ``pieces``,
         ``reason``) and the end enclosure ``end = (lo, hi)``
     end : (lo, hi) or None, certified enclosure of the configuration reached at the end
-    paving : the joint-space Paving searched
+    paving : the joint-space Paving searched (None with ``search="branch"``, where
+        ``sheets`` and ``boxes`` number the cells of the chain)
     """
 
     found: bool
