@@ -35,6 +35,9 @@ __all__ = ["Kernels", "Problem", "System", "SolveState", "krawczyk", "advance", 
 
 NO_ROOT, UNIQUE, UNKNOWN = 0, 1, 2
 
+import os as _os
+AFFINE = _os.environ.get("INTERVALWS_AFFINE", "1") != "0"
+
 
 @njit
 def _inverse(a, out):
@@ -180,6 +183,90 @@ def krawczyk(ulo, uhi, c, fclo, fchi, jlo, jhi, klo, khi, status):
             status[k] = 2
 
 
+@kernel
+def affine_image(plo, phi, pm, c, z, elo, ehi, vlo, vhi):
+    """``V = c + Z (P - pm) + E`` per column: the box hull of the affine map of the
+    parameter box ``P`` (``z`` row-major (m*dp, K); ``c``, ``pm`` float points)."""
+    m = c.shape[0]
+    dp = plo.shape[0]
+    for k in prange(c.shape[1]):
+        for i in range(m):
+            s_lo, s_hi = i_add(c[i, k], c[i, k], elo[i, k], ehi[i, k])
+            for j in range(dp):
+                d_lo, d_hi = i_sub(plo[j, k], phi[j, k], pm[j, k], pm[j, k])
+                zz = z[i * dp + j, k]
+                p_lo, p_hi = i_mul(zz, zz, d_lo, d_hi)
+                s_lo, s_hi = i_add(s_lo, s_hi, p_lo, p_hi)
+            vlo[i, k] = s_lo
+            vhi[i, k] = s_hi
+
+
+@kernel
+def affine_residual(h0lo, h0hi, jplo, jphi, julo, juhi, z, plo, phi, pm, y, rlo, rhi):
+    """``R = Y (h0 + (JP + JU Z)(P - pm))``: an enclosure of ``Y G(p, c + Z (p - pm))``
+    for every ``p`` in ``P`` (mean-value form in ``p``; ``JP``, ``JU`` enclose the
+    Jacobians over ``P x V``, ``h0`` encloses ``G(pm, c)``)."""
+    m = h0lo.shape[0]
+    dp = plo.shape[0]
+    for k in prange(h0lo.shape[1]):
+        h_lo = np.empty(m)
+        h_hi = np.empty(m)
+        for i in range(m):
+            s_lo = h0lo[i, k]
+            s_hi = h0hi[i, k]
+            for j in range(dp):
+                # M_ij = JP_ij + sum_l JU_il Z_lj
+                e_lo = jplo[i * dp + j, k]
+                e_hi = jphi[i * dp + j, k]
+                for l in range(m):
+                    zz = z[l * dp + j, k]
+                    p_lo, p_hi = i_mul(julo[i * m + l, k], juhi[i * m + l, k], zz, zz)
+                    e_lo, e_hi = i_add(e_lo, e_hi, p_lo, p_hi)
+                d_lo, d_hi = i_sub(plo[j, k], phi[j, k], pm[j, k], pm[j, k])
+                p_lo, p_hi = i_mul(e_lo, e_hi, d_lo, d_hi)
+                s_lo, s_hi = i_add(s_lo, s_hi, p_lo, p_hi)
+            h_lo[i] = s_lo
+            h_hi[i] = s_hi
+        for i in range(m):
+            s_lo = 0.0
+            s_hi = 0.0
+            for j in range(m):
+                yy = y[i * m + j, k]
+                p_lo, p_hi = i_mul(yy, yy, h_lo[j], h_hi[j])
+                s_lo, s_hi = i_add(s_lo, s_hi, p_lo, p_hi)
+            rlo[i, k] = s_lo
+            rhi[i, k] = s_hi
+
+
+@kernel
+def affine_krawczyk(rlo, rhi, y, jlo, jhi, r, klo, khi, ok):
+    """``K = -R + (I - Y J)[-r, r]`` per column and ``ok`` = ``K ⊂ int [-r, r]``.
+
+    With ``R`` enclosing ``Y H(p, 0)`` and ``J`` the Jacobian of ``e -> H(p, e)`` over
+    ``[-r, r]``, this is Krawczyk's test of ``H(p, .)`` at the centre 0 of ``[-r, r]``: ``ok``
+    proves exactly one zero in ``[-r, r]``, inside ``K``, for every ``p``. With ``R = 0`` it
+    tests the regularity of every matrix of ``J``: ``|I - Y A| r < r`` componentwise."""
+    m = rlo.shape[0]
+    for k in prange(rlo.shape[1]):
+        good = True
+        for i in range(m):
+            s_lo, s_hi = -rhi[i, k], -rlo[i, k]
+            for j in range(m):
+                e_lo = 1.0 if i == j else 0.0
+                e_hi = e_lo
+                for l in range(m):
+                    yy = y[i * m + l, k]
+                    p_lo, p_hi = i_mul(yy, yy, jlo[l * m + j, k], jhi[l * m + j, k])
+                    e_lo, e_hi = i_sub(e_lo, e_hi, p_lo, p_hi)
+                p_lo, p_hi = i_mul(e_lo, e_hi, -r[j, k], r[j, k])
+                s_lo, s_hi = i_add(s_lo, s_hi, p_lo, p_hi)
+            klo[i, k] = s_lo
+            khi[i, k] = s_hi
+            if not (s_lo > -r[i, k] and s_hi < r[i, k]):
+                good = False
+        ok[k] = good
+
+
 def _mid(lo, hi):
     c = 0.5 * lo + 0.5 * hi
     return np.clip(c, lo, hi)
@@ -199,6 +286,15 @@ class Kernels:
         self.G = IntervalFunction(list(equations), V, mean_value=True)
         self.JU = IntervalFunction(list(ju), V, mean_value=False)
         self.point = FloatFunction(list(equations) + list(ju) + list(jp), V)
+        self._jp_exprs, self._vars, self._JP = list(jp), V, None
+
+    @property
+    def JP(self):
+        """dG/dP (natural form), compiled on first use (only the affine sheet test needs
+        it)."""
+        if self._JP is None:
+            self._JP = IntervalFunction(self._jp_exprs, self._vars, mean_value=False)
+        return self._JP
 
 
 # periodic unknowns whose domain is the whole circle are searched on the circle widened by
@@ -378,6 +474,124 @@ class Problem:
     def JU(self, plo, phi, ulo, uhi):
         lo, hi, fl = self.kernels.JU(self._full(plo, ulo), self._full(phi, uhi))
         return lo[self._ju_rows], hi[self._ju_rows], fl
+
+    def JP(self, plo, phi, ulo, uhi):
+        lo, hi, fl = self.kernels.JP(self._full(plo, ulo), self._full(phi, uhi))
+        return lo[self._jp_rows], hi[self._jp_rows], fl
+
+    def affine_sheets(self, plo, phi, x, factors=(1.5, 3.0)):
+        """Sheets around float roots ``x`` (m, K) of ``G(pm, .)`` (``pm`` the centres of the
+        parameter boxes), proved by a Krawczyk test on the *deviation from the first-order
+        motion of the root*, for parameter boxes too wide for the plain test.
+
+        The root moves with ``p`` about as ``c + Z (p - pm)``, ``Z = -JU^-1 JP`` at
+        ``(pm, c)``. A box ``U`` holding the root for every ``p`` must be as wide as that
+        motion, and the plain Krawczyk test on ``U`` fails as soon as the Jacobian varies
+        over ``U`` by a fixed fraction. Here ``H(p, e) = G(p, c + Z (p - pm) + e)`` is tested
+        on a small box ``E`` of ``e`` (its residual ``H(p, 0)`` is second order in
+        ``p - pm``): success proves, for every ``p`` in ``P``, exactly one root in
+        ``c + Z (p - pm) + E``, inside ``K = c + Z (P - pm) + K_e``. A box ``C ⊃ K`` (``K``
+        inflated) on which every matrix of ``JU(P, C)`` is proved regular then holds no other
+        root (two roots in the convex ``C`` would make some matrix of ``JU(P, C)``
+        singular, by the mean-value theorem row by row).
+
+        Returns ``(ok, clo, chi, klo, khi)``: on the columns with ``ok``, for every ``p`` of
+        its parameter box there is exactly one root in ``C``, and it lies in ``K ⊂ int C``.
+        """
+        m, dp = self.m, self.dp
+        K = x.shape[1]
+        ok = np.zeros(K, dtype=bool)
+        out = [x.copy(), x.copy(), x.copy(), x.copy()]
+        if K == 0:
+            return (ok, *out)
+        pm = _mid(plo, phi)
+        _, ju, jp = self.point(pm, x)
+        JU = ju.T.reshape(K, m, m)
+        JPm = jp.T.reshape(K, m, dp)
+        fin = np.all(np.isfinite(JU.reshape(K, -1)), axis=1) & np.all(
+            np.isfinite(JPm.reshape(K, -1)), axis=1)
+        with np.errstate(all="ignore"):
+            det = np.where(fin, np.linalg.det(np.where(fin[:, None, None], JU, np.eye(m))), 0)
+        idx = np.nonzero(fin & (np.abs(det) > 0) & np.isfinite(det))[0]
+        if idx.size == 0:
+            return (ok, *out)
+        # any float Y and Z are sound (they only steer the test); these make it sharp
+        with np.errstate(all="ignore"):
+            Ym = np.linalg.inv(JU[idx])
+        Zm = -Ym @ JPm[idx]
+        good = np.all(np.isfinite(Ym.reshape(idx.size, -1)), axis=1) & np.all(
+            np.isfinite(Zm.reshape(idx.size, -1)), axis=1)
+        idx, Ym, Zm = idx[good], Ym[good], Zm[good]
+        n = idx.size
+        if n == 0:
+            return (ok, *out)
+        y = np.ascontiguousarray(Ym.reshape(n, m * m).T)
+        z = np.ascontiguousarray(Zm.reshape(n, m * dp).T)
+        Pl, Ph, Pm, c = (np.ascontiguousarray(a[:, idx]) for a in (plo, phi, pm, x))
+        zero = np.zeros((m, n))
+        vlo, vhi = np.empty((m, n)), np.empty((m, n))
+        call(affine_image, n, Pl, Ph, Pm, c, z, zero, zero, vlo, vhi)
+        h0lo, h0hi, f0 = self.G(Pm, Pm, c, c)
+        jplo, jphi, f1 = self.JP(Pl, Ph, vlo, vhi)
+        julo, juhi, f2 = self.JU(Pl, Ph, vlo, vhi)
+        rlo, rhi = np.empty((m, n)), np.empty((m, n))
+        call(affine_residual, n, np.ascontiguousarray(h0lo), np.ascontiguousarray(h0hi),
+             np.ascontiguousarray(jplo), np.ascontiguousarray(jphi),
+             np.ascontiguousarray(julo), np.ascontiguousarray(juhi), z, Pl, Ph, Pm, y,
+             rlo, rhi)
+        flags_ok = (f0 == 0) & (f1 == 0) & (f2 == 0)
+        rmag = np.maximum(np.abs(rlo), np.abs(rhi))
+        tiny = 1e-12 * (1.0 + np.abs(c))
+        found = np.zeros(n, dtype=bool)
+        kel, keh = np.zeros((m, n)), np.zeros((m, n))
+        for f in factors:
+            rest = np.nonzero(~found & flags_ok & np.all(np.isfinite(rmag), axis=0))[0]
+            if rest.size == 0:
+                break
+            r = np.ascontiguousarray(f * rmag[:, rest] + tiny[:, rest])
+            sub = [np.ascontiguousarray(a[:, rest]) for a in (Pl, Ph, Pm, c, z)]
+            wlo, whi = np.empty_like(r), np.empty_like(r)
+            call(affine_image, rest.size, *sub, -r, r, wlo, whi)
+            jlo, jhi, fl = self.JU(sub[0], sub[1], wlo, whi)
+            kl, kh = np.empty_like(r), np.empty_like(r)
+            st = np.zeros(rest.size, dtype=np.bool_)
+            call(affine_krawczyk, rest.size, np.ascontiguousarray(rlo[:, rest]),
+                 np.ascontiguousarray(rhi[:, rest]), np.ascontiguousarray(y[:, rest]),
+                 np.ascontiguousarray(jlo), np.ascontiguousarray(jhi), r, kl, kh, st)
+            st &= fl == 0
+            w = rest[st]
+            found[w] = True
+            kel[:, w], keh[:, w] = kl[:, st], kh[:, st]
+        w = np.nonzero(found)[0]
+        if w.size == 0:
+            return (ok, *out)
+        # K = c + Z (P - pm) + K_e, then C = K inflated by half its width (inside the domain)
+        sub = [np.ascontiguousarray(a[:, w]) for a in (Pl, Ph, Pm, c, z)]
+        klo, khi = np.empty((m, w.size)), np.empty((m, w.size))
+        call(affine_image, w.size, *sub, np.ascontiguousarray(kel[:, w]),
+             np.ascontiguousarray(keh[:, w]), klo, khi)
+        pad = 0.5 * (khi - klo) + tiny[:, w]
+        clo = np.maximum(klo - pad, self.domain_lo[:, None])
+        chi = np.minimum(khi + pad, self.domain_hi[:, None])
+        inner = np.all((clo < klo) & (khi < chi), axis=0)
+        # uniqueness in C: every matrix of JU(P, C) regular (|I - Y A| r < r, r = rad C)
+        jlo, jhi, fl = self.JU(sub[0], sub[1], clo, chi)
+        rc = np.ascontiguousarray(0.5 * (chi - clo))
+        kl, kh = np.empty_like(rc), np.empty_like(rc)
+        reg = np.zeros(w.size, dtype=np.bool_)
+        zero = np.zeros_like(rc)
+        call(affine_krawczyk, w.size, zero, zero, np.ascontiguousarray(y[:, w]),
+             np.ascontiguousarray(jlo), np.ascontiguousarray(jhi), rc, kl, kh, reg)
+        acc = inner & reg & (fl == 0) & (rc > 0).all(axis=0)
+        if self._guard is not None and acc.any():
+            a = np.nonzero(acc)[0]
+            acc[a] = self._guard_test(sub[0][:, a], sub[1][:, a], klo[:, a],
+                                      khi[:, a]) == UNIQUE
+        cols = idx[w[acc]]
+        ok[cols] = True
+        out[0][:, cols], out[1][:, cols] = clo[:, acc], chi[:, acc]
+        out[2][:, cols], out[3][:, cols] = klo[:, acc], khi[:, acc]
+        return (ok, *out)
 
     def point(self, p, u):
         k = self.kernels
@@ -761,6 +975,16 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
                         taken[rest[w]] = True
                         add_sheets(state, B, o[rest[w]], clo[:, w], chi[:, w], kl2[:, w],
                                    kh2[:, w], problem.period)
+                # parameter boxes too wide for the plain test: test the deviation from the
+                # root's first-order motion instead (Problem.affine_sheets)
+                rest = np.nonzero(~taken)[0]
+                if rest.size and AFFINE:
+                    ok2, alo, ahi, aklo, akhi = problem.affine_sheets(
+                        plo[:, o[rest]], phi[:, o[rest]], xs[:, rest])
+                    w = np.nonzero(ok2)[0]
+                    if w.size:
+                        add_sheets(state, B, o[rest[w]], alo[:, w], ahi[:, w], aklo[:, w],
+                                   akhi[:, w], problem.period)
         # drop: no root; certified and accepted (now covered by their own sheet); covered
         keep = st != NO_ROOT
         if state.sh_owner.size:
