@@ -4,8 +4,9 @@
 
     intervalws models                                   built-in models, one per line
     intervalws show MODEL                               equations, det A, det B, bounds, limits
-    intervalws map MODEL [--eps E] [--space pose|joint] [--slice NAME=VALUE ...] [--signs]
-                         [--max-boxes N] [--time-limit S] [--out DIR] [--save FILE.npz]
+    intervalws map MODEL [--eps E] [--space pose|joint] [--slice NAME=VALUE ...]
+                         [--box NAME=LO:HI ...] [--signs] [--max-boxes N]
+                         [--time-limit S] [--out DIR] [--save FILE.npz]
                          [--json] [--progress | --no-progress]
     intervalws path MODEL (--pose x=EXPR ... | --joints rho1=EXPR ...) --t T0 T1
                          [--mode +++] [--json]
@@ -108,12 +109,17 @@ def build_parser():
                                    "joint: number of DKP solutions per box).")
     m.add_argument("model", metavar="MODEL")
     m.add_argument("--eps", type=_positive_float, default=None,
-                   help="minimum box width (default: 0.1 for pose maps, 1/50 of the widest "
-                        "joint range for joint maps)")
+                   help="minimum box width (default: 0.1 for pose maps; for joint maps "
+                        "1/320 of the widest joint range on 2-D sections, where the "
+                        "regions of each number of solutions are thin, 1/50 otherwise)")
     m.add_argument("--space", choices=("pose", "joint"), default="pose",
                    help="pave the pose box (workspace) or the joint box (default: pose)")
     m.add_argument("--slice", type=_assignment, nargs="+", action="extend", default=[],
                    metavar="NAME=VALUE", help="fix coordinates (a section), e.g. rho1=14.98")
+    m.add_argument("--box", type=_range, nargs="+", action="extend", default=[],
+                   metavar="NAME=LO:HI",
+                   help="pave only this part of the box, e.g. rho2=12:20 (the resolution "
+                        "is still relative to the model's full ranges)")
     m.add_argument("--signs", action="store_true",
                    help="also split until the signs of det A and det B are decided")
     m.add_argument("--max-boxes", type=_positive_int, default=None, metavar="N",
@@ -141,6 +147,29 @@ def build_parser():
                    help="working mode: one sign per leg, e.g. +++ or +1,-1,+1")
     t.add_argument("--json", action="store_true", help="print the verdict as JSON")
     return p
+
+
+def _range(text):
+    """``NAME=LO:HI`` -> (name, (lo, hi)) with finite numbers lo < hi."""
+    name, value = _assignment(text)
+    lo, sep, hi = value.partition(":")
+    try:
+        lo_, hi_ = float(lo), float(hi)
+    except ValueError:
+        lo_ = hi_ = math.nan
+    if not sep or not (math.isfinite(lo_) and math.isfinite(hi_) and lo_ < hi_):
+        raise argparse.ArgumentTypeError(f"expected NAME=LO:HI with numbers LO < HI, "
+                                         f"got {text!r}")
+    return name, (lo_, hi_)
+
+
+def _box_dict(pairs):
+    out = {}
+    for name, rng in pairs:
+        if name in out:
+            raise ValueError(f"--box gives {name!r} twice")
+        out[name] = rng
+    return out
 
 
 def _slice_dict(pairs):
@@ -232,11 +261,16 @@ def cmd_show(args, out):
     return 0
 
 
-def _default_eps(model, space):
+def _default_eps(model, space, slice_names=()):
+    """0.1 for pose maps. Joint maps: 1/320 of the widest joint range on a 2-D section
+    (the 3-RPR slice rho1 = 14.98 then shows its 0, 2, 4 and 6 regions: the 6 region is
+    about 3 wide and the bands where counts cannot be certified at width w are about 20 w
+    wide), 1/50 in 3-D and more."""
     if space == "pose":
         return 0.1
     widths = [float(b - a) for a, b in model.joint_limits.values()]
-    return max(widths) / 50.0
+    free = len(model.joint_limits) - len(set(slice_names) & set(model.joint_limits))
+    return max(widths) / (320.0 if free <= 2 else 50.0)
 
 
 def _summary_table(paving, s):
@@ -271,10 +305,12 @@ def cmd_map(args, out):
     from .maps import map_joint_space, map_workspace
     from .report import report, summary
     model = _load(args.model)
-    eps = args.eps if args.eps is not None else _default_eps(model, args.space)
+    slice_ = _slice_dict(args.slice)
+    eps = args.eps if args.eps is not None else _default_eps(model, args.space, slice_)
     progress = args.progress if args.progress is not None else sys.stderr.isatty()
     fn = map_workspace if args.space == "pose" else map_joint_space
-    paving = fn(model, eps, signs=args.signs, slice=_slice_dict(args.slice) or None,
+    paving = fn(model, eps, signs=args.signs, slice=slice_ or None,
+                box=_box_dict(args.box) or None,
                 max_boxes=args.max_boxes, time_limit=args.time_limit, progress=progress)
     if args.save:
         paving.save(args.save)

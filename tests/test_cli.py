@@ -71,6 +71,43 @@ def test_map_orthoglide_report_and_json(capsys, tmp_path):
     assert s["model_info"]["det_B"].startswith("-8*")
 
 
+def _has_colour(img, hex_colour, min_pixels=50):
+    rgb = np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)]) / 255.0
+    close = np.all(np.abs(img[..., :3] - rgb) < 0.02, axis=-1)
+    return int(close.sum()) >= min_pixels
+
+
+@pytest.mark.slow
+def test_map_3rpr_joint_slice_draws_0_2_4_6(capsys, tmp_path):
+    """``intervalws map 3rpr --space joint --slice rho1=14.98`` at its default resolution,
+    on the part rho2 in [9.5, 13.5], rho3 in [14, 18] of the slice where the four counts
+    meet (the whole slice, drawn in the README, takes minutes): the summary holds certified
+    areas of 0, 2, 4 and 6 DKP solutions and the count figure shows each colour."""
+    from intervalws.plotting import count_color
+    out = tmp_path / "out3"
+    rc, stdout, err = run(capsys, "map", "3rpr", "--space", "joint", "--slice", "rho1=14.98",
+                          "--box", "rho2=9.5:13.5", "rho3=14:18", "--out", str(out),
+                          "--json", "--no-progress")
+    assert rc == 0, err
+    s = json.loads(stdout)
+    assert s["eps_requested"] == pytest.approx(31.5 / 320)
+    counts = {int(k): v for k, v in s["counts"].items()}
+    for k in (0, 2, 4, 6):
+        assert counts.get(k, 0) > 0.2, counts
+    page = (out / "index.html").read_text(encoding="utf-8")
+    img = decode_png((out / "fig1_count.png").read_bytes())
+    for k in (0, 2, 4, 6):
+        assert _has_colour(img, count_color(k)), k
+    assert "rho2" in page and "rho3" in page
+
+
+def test_default_eps_of_joint_maps():
+    m = iw.load_model("3rpr")
+    assert cli._default_eps(m, "pose") == 0.1
+    assert cli._default_eps(m, "joint", {"rho1": "14.98"}) == pytest.approx(31.5 / 320)
+    assert cli._default_eps(m, "joint", {}) == pytest.approx(31.5 / 50)
+
+
 def test_map_human_table_incomplete_run(capsys):
     rc, out, err = run(capsys, "map", "orthoglide", "--eps", "0.5", "--max-boxes", "20",
                        "--no-progress")
@@ -118,6 +155,11 @@ def test_malformed_model_file(capsys, tmp_path, text):
     ["map", "orthoglide", "--slice", "q=1"],
     ["map", "orthoglide", "--slice", "z=9"],
     ["map", "3rpr", "--space", "joint", "--slice", "rho1=1", "rho1=2"],
+    ["map", "3rpr", "--space", "joint", "--box", "rho2=5"],
+    ["map", "3rpr", "--space", "joint", "--box", "rho2=6:5"],
+    ["map", "3rpr", "--space", "joint", "--box", "rho2=a:5"],
+    ["map", "3rpr", "--space", "joint", "--slice", "rho1=14.98", "--box", "rho1=1:2"],
+    ["map", "3rpr", "--space", "joint", "--box", "rho2=1:2", "rho2=3:4"],
     ["show"],
     ["frobnicate"],
 ])
