@@ -952,6 +952,13 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
             prad = 0.5 * (phi[:, ow[near]] - plo[:, ow[near]])
             x, ok, S = problem.newton(pmid, _mid(ulo[:, near], uhi[:, near]))
             good = np.nonzero(ok)[0]
+            if good.size > 1:
+                # neighbouring pending boxes converge to the same root: one candidate per
+                # (parameter box, root) is enough (duplicates would be refused anyway)
+                q = np.round(x[:, good] / (1e-7 * scale[:, None]))
+                keys = np.vstack([ow[near[good]][None, :].astype(float), q]).T
+                _, first = np.unique(keys, axis=0, return_index=True)
+                good = good[np.sort(first)]
             if good.size:
                 idx = near[good]
                 xs = x[:, good]
