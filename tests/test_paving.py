@@ -8,7 +8,7 @@ import pytest
 import intervalws as iw
 from oracles import orthoglide_ikp_count
 
-EPS_WS = 0.1
+EPS_WS = 0.05          # the resolution of the paving issue (about 36 s on 2 cores)
 
 
 @pytest.fixture(scope="module")
