@@ -577,11 +577,7 @@ class Problem:
         # uniqueness in C: every matrix of JU(P, C) regular (|I - Y A| r < r, r = rad C)
         jlo, jhi, fl = self.JU(sub[0], sub[1], clo, chi)
         rc = np.ascontiguousarray(0.5 * (chi - clo))
-        kl, kh = np.empty_like(rc), np.empty_like(rc)
-        reg = np.zeros(w.size, dtype=np.bool_)
-        zero = np.zeros_like(rc)
-        call(affine_krawczyk, w.size, zero, zero, np.ascontiguousarray(y[:, w]),
-             np.ascontiguousarray(jlo), np.ascontiguousarray(jhi), rc, kl, kh, reg)
+        reg = self.regular(np.ascontiguousarray(y[:, w]), jlo, jhi, rc)
         acc = inner & reg & (fl == 0) & (rc > 0).all(axis=0)
         if self._guard is not None and acc.any():
             a = np.nonzero(acc)[0]
@@ -592,6 +588,43 @@ class Problem:
         out[0][:, cols], out[1][:, cols] = clo[:, acc], chi[:, acc]
         out[2][:, cols], out[3][:, cols] = klo[:, acc], khi[:, acc]
         return (ok, *out)
+
+    def regular(self, y, jlo, jhi, r):
+        """Columns where every matrix ``A`` of the interval matrices ``[jlo, jhi]`` (row-major
+        (m*m, K)) is proved regular: ``|I - Y A| w < w`` componentwise for a positive weight
+        vector ``w`` (then the spectral radius of ``I - Y A`` is below 1). Any positive
+        ``w`` is valid; ``r`` is tried first, then an approximate Perron vector of the
+        float magnitude matrix (only a choice of weights: the test itself is interval
+        arithmetic)."""
+        m = self.m
+        K = r.shape[1]
+        z = np.zeros_like(r)
+        kl, kh = np.empty_like(r), np.empty_like(r)
+        ok = np.zeros(K, dtype=np.bool_)
+        jlo, jhi = np.ascontiguousarray(jlo), np.ascontiguousarray(jhi)
+        call(affine_krawczyk, K, z, z, y, jlo, jhi, np.ascontiguousarray(r), kl, kh, ok)
+        bad = np.nonzero(~ok)[0]
+        if bad.size:
+            Y = y[:, bad].T.reshape(-1, m, m)
+            Jm = (0.5 * (jlo[:, bad] + jhi[:, bad])).T.reshape(-1, m, m)
+            Jr = (0.5 * (jhi[:, bad] - jlo[:, bad])).T.reshape(-1, m, m)
+            with np.errstate(all="ignore"):
+                M = np.abs(np.eye(m) - Y @ Jm) + np.abs(Y) @ Jr
+                w = np.ascontiguousarray(r[:, bad]).T.copy()
+                for _ in range(12):
+                    w = np.einsum("kij,kj->ki", M, w) + 1e-3 * w
+                    w /= np.maximum(w.max(axis=1, keepdims=True), 1e-300)
+                w = np.maximum(w, 1e-9)
+            fine = np.all(np.isfinite(w), axis=1)
+            w = np.ascontiguousarray(np.where(fine[:, None], w, 1.0).T)
+            z2 = np.zeros_like(w)
+            kl2, kh2 = np.empty_like(w), np.empty_like(w)
+            ok2 = np.zeros(bad.size, dtype=np.bool_)
+            call(affine_krawczyk, bad.size, z2, z2, np.ascontiguousarray(y[:, bad]),
+                 np.ascontiguousarray(jlo[:, bad]), np.ascontiguousarray(jhi[:, bad]), w,
+                 kl2, kh2, ok2)
+            ok[bad] = ok2 & fine
+        return ok
 
     def point(self, p, u):
         k = self.kernels

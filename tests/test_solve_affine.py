@@ -180,3 +180,27 @@ def test_regularity_check_refuses_interval_matrices_holding_a_singular_one():
     assert not check([1, 0.95, 0.9, 1], [1, 1.2, 1.1, 1])      # regular midpoint, too
     # diag(1, [-0.5, 0.5]) holds diag(1, 0)
     assert not check([1, 0, 0, -0.5], [1, 0, 0, 0.5])
+
+
+def test_regularity_weights_other_than_the_box_radii():
+    """``Problem.regular`` retries with an approximate Perron vector as weights: for
+    A in [[1, 0], [[9, 11], 1]] (all regular, det = 1), |I - Y A| = [[0, 0], [[0, 1], 0]]
+    fails with the weights (1, 0.5) of a box thin in its second coordinate and passes with
+    weights near (0, 1); a singular member is still refused."""
+    import types
+    from intervalws.solve import Problem, affine_krawczyk
+    jlo = np.array([1.0, 0.0, 9.0, 1.0]).reshape(4, 1)
+    jhi = np.array([1.0, 0.0, 11.0, 1.0]).reshape(4, 1)
+    y = np.ascontiguousarray(np.linalg.inv(np.array([[1.0, 0.0], [10.0, 1.0]])).reshape(4, 1))
+    r = np.array([[1.0], [0.5]])
+    z = np.zeros((2, 1))
+    kl, kh, ok = np.empty((2, 1)), np.empty((2, 1)), np.zeros(1, dtype=np.bool_)
+    affine_krawczyk(z, z, y, jlo, jhi, r, kl, kh, ok)
+    assert not ok[0]
+    fake = types.SimpleNamespace(m=2)
+    assert Problem.regular(fake, y, jlo, jhi, r)[0]
+    # [[1, [-1, 1]], [[-1, 1], 1]] holds [[1, 1], [1, 1]]: no weights can prove it regular
+    jlo2 = np.array([1.0, -1.0, -1.0, 1.0]).reshape(4, 1)
+    jhi2 = np.array([1.0, 1.0, 1.0, 1.0]).reshape(4, 1)
+    eye = np.ascontiguousarray(np.eye(2).reshape(4, 1))
+    assert not Problem.regular(fake, eye, jlo2, jhi2, r)[0]
