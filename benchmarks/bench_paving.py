@@ -85,14 +85,22 @@ def rpr_set():
 # intervalws: batched bisection with the generated interval kernel
 # ---------------------------------------------------------------------------------------------
 
-def pave_predicate(fn, box_lo, box_hi, eps, ylo, yhi):
+# Codac's sivia bisects the widest side at 0.49 of its width (checked: with 0.49 both tools
+# produce the same 3,729 boundary boxes on set (b)); the same ratio here puts both tools on the
+# same subdivision, so that the undecided volumes compare the enclosures, not the grids.
+# ``--split-ratio 0.5`` gives the midpoint rule of the 2026-12-12 figures.
+SPLIT_RATIO = 0.49
+
+
+def pave_predicate(fn, box_lo, box_hi, eps, ylo, yhi, ratio=None):
     """Pave {X in box : f(X) in Y} with the interval kernel ``fn``; returns a dict of volumes.
 
     A box is inside when ``flag == 0`` (every sqrt argument >= 0 on the box) and the
     enclosure of f lies in Y; outside when ``flag == 2`` (f undefined on the whole box) or
-    some component's enclosure misses Y; otherwise bisected at the midpoint of its widest
-    side while that width exceeds eps, else undecided.
+    some component's enclosure misses Y; otherwise bisected across its widest side, at
+    ``ratio`` of it (default ``SPLIT_RATIO``), while that width exceeds eps, else undecided.
     """
+    ratio = SPLIT_RATIO if ratio is None else ratio
     d = box_lo.size
     flo = box_lo.reshape(d, 1).copy()
     fhi = box_hi.reshape(d, 1).copy()
@@ -119,7 +127,7 @@ def pave_predicate(fn, box_lo, box_hi, eps, ylo, yhi):
         lo, hi, w = flo[:, split], fhi[:, split], w[:, split]
         k = np.argmax(w, axis=0)
         cols = np.arange(split.size)
-        m = 0.5 * lo[k, cols] + 0.5 * hi[k, cols]
+        m = lo[k, cols] + ratio * (hi[k, cols] - lo[k, cols])
         hi1 = hi.copy()
         hi1[k, cols] = m
         lo2 = lo.copy()
@@ -278,7 +286,12 @@ def main(argv=None):
     ap.add_argument("--eps-3rpr", type=float, default=None, help="3-RPR eps (default 0.1)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-map", action="store_true", help="skip (d)")
+    ap.add_argument("--split-ratio", type=float, default=0.49,
+                    help="where intervalws' predicate paver bisects the widest side "
+                         "(default 0.49, Codac's: both pave the same boxes)")
     args = ap.parse_args(argv)
+    globals()["SPLIT_RATIO"] = args.split_ratio
+    print(f"intervalws predicate paver: bisection at {args.split_ratio} of the widest side")
     eps = args.eps or (0.1 if args.quick else 0.05)
     eps_r = args.eps_3rpr or (0.5 if args.quick else 0.1)
     try:
