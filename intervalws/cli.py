@@ -163,22 +163,22 @@ def _range(text):
     return name, (lo_, hi_)
 
 
-def _box_dict(pairs):
-    out = {}
-    for name, rng in pairs:
-        if name in out:
-            raise ValueError(f"--box gives {name!r} twice")
-        out[name] = rng
-    return out
-
-
-def _slice_dict(pairs):
+def _named(pairs, option):
+    """(name, value) pairs of a repeated option -> dict; a name given twice is an error."""
     out = {}
     for name, value in pairs:
         if name in out:
-            raise ValueError(f"--slice gives {name!r} twice")
+            raise ValueError(f"{option} gives {name!r} twice")
         out[name] = value
     return out
+
+
+def _box_dict(pairs):
+    return _named(pairs, "--box")
+
+
+def _slice_dict(pairs):
+    return _named(pairs, "--slice")
 
 
 def _mode(text):
