@@ -24,6 +24,8 @@ the pending box size and from the root's first-order spread over ``Pb``) are the
 avoids the classical failure where a root sits on the face between two pending boxes.
 """
 
+import os
+
 import numpy as np
 import sympy
 
@@ -35,8 +37,9 @@ __all__ = ["Kernels", "Problem", "System", "SolveState", "krawczyk", "advance", 
 
 NO_ROOT, UNIQUE, UNKNOWN = 0, 1, 2
 
-import os as _os
-AFFINE = _os.environ.get("INTERVALWS_AFFINE", "1") != "0"
+# INTERVALWS_AFFINE=0 switches the affine sheet test off (Problem.affine_sheets), for
+# comparisons
+AFFINE = os.environ.get("INTERVALWS_AFFINE", "1") != "0"
 
 
 @njit
