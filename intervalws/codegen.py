@@ -39,7 +39,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from . import _numba
 
-__all__ = ["CodegenError", "IntervalPrinter", "enclose_constant", "interval_source",
+__all__ = ["CodegenError", "IntervalPrinter", "enclose_constant", "interval_source", "single_use",
            "float_source", "IntervalFunction", "FloatFunction", "compile_interval",
            "compile_float", "cache_dir"]
 
@@ -189,11 +189,12 @@ class IntervalPrinter(Printer):
         for f in nums[1:]:
             acc = self._emit(f"i_mul({self._ab(acc)}, {self._ab(self._print(f))})")
         if dens:
-            den = self._print(sympy.Mul(*dens))
-            if acc is None:
-                acc = self._emit(f"i_inv({self._ab(den)})")
-            else:
-                acc = self._emit(f"i_div({self._ab(acc)}, {self._ab(den)})")
+            # a product with the reciprocal, printed (and memoized) once per denominator:
+            # gradients of sqrt terms divide many numerators by the same few roots, and one
+            # interval division costs several times a product
+            inv = self._inverse(sympy.Mul(*dens))
+            acc = inv if acc is None else \
+                self._emit(f"i_mul({self._ab(acc)}, {self._ab(inv)})")
         if coeff != 1:
             acc = self._scale(acc, coeff)
         return acc
@@ -235,21 +236,27 @@ class IntervalPrinter(Printer):
                 if n == 2:
                     return self._emit(f"i_sqr({self._ab(b)})")
                 return self._emit(f"i_pown({self._ab(b)}, {n})")
-            p = b if n == -1 else self._print(sympy.Pow(base, -n))
-            return self._emit(f"i_inv({self._ab(p)})")
+            return self._inverse(base if n == -1 else sympy.Pow(base, -n))
         if exp.q == 2:
-            b = self._print(base)
-            s = self._emit(f"i_sqrt({self._ab(b)})", flagged=True)
             n = int(exp.p)
             if n == 1:
-                return s
+                b = self._print(base)
+                return self._emit(f"i_sqrt({self._ab(b)})", flagged=True)
+            s = self._print(sympy.Pow(base, sympy.Rational(1, 2)))   # memoized root
             if abs(n) > MAX_INT_POWER:
                 raise CodegenError(f"exponent {exp} too large in {expr}")
             m = abs(n)
             p = s if m == 1 else self._emit(
                 f"i_sqr({self._ab(s)})" if m == 2 else f"i_pown({self._ab(s)}, {m})")
-            return p if n > 0 else self._emit(f"i_inv({self._ab(p)})")
+            return p if n > 0 else self._inverse(sympy.Pow(base, sympy.Rational(m, 2)))
         raise CodegenError(f"unsupported exponent {exp} in {expr}")
+
+    def _inverse(self, den):
+        """1 / den, printed once per denominator (memo key ("inv", den))."""
+        key = ("inv", den)
+        if key not in self.memo:
+            self.memo[key] = self._emit(f"i_inv({self._ab(self._print(den))})")
+        return self.memo[key]
 
     def _func(self, name, expr, flagged=False):
         if len(expr.args) != 1:
@@ -347,10 +354,136 @@ def _prepare(exprs, variables):
     return exprs, variables
 
 
+def single_use(expr):
+    """True when no symbol occurs twice in ``expr``'s tree: its natural interval extension is
+    then the exact range (up to rounding), and a mean-value form cannot tighten it."""
+    seen = set()
+    for node in sympy.preorder_traversal(expr):
+        if node.is_Symbol:
+            if node in seen:
+                return False
+            seen.add(node)
+    return True
+
+
+_REVERSE_NODES = (sympy.Add, sympy.Mul, sympy.Pow, sympy.sin, sympy.cos, sympy.exp, sympy.log)
+
+
+def _reverse_unsupported(expr):
+    return any(not (n.is_Symbol or n.is_number or isinstance(n, _REVERSE_NODES))
+               for n in sympy.preorder_traversal(expr))
+
+
+def _reverse_gradient(expr, variables, nat, gp):
+    """Gradient of ``expr`` by reverse-mode differentiation, printed with ``gp``; returns one
+    name (or None for a zero partial) per variable, or None when ``expr`` has a node without
+    a rule here (the caller then prints sympy's derivatives).
+
+    The natural-form printer ``nat`` has printed ``expr``: its node values on the box are
+    reused (the caller folds the natural form's domain flag into the mean-value flag). One
+    backward pass gives every partial derivative: each node's adjoint is printed once and
+    passed to its children, so the cost is a small multiple of one evaluation of ``expr``
+    (sympy's derivatives repeat the product rule's partial products per variable). Any
+    formula equal to the derivative gives a valid enclosure of it on the box.
+    """
+    if _reverse_unsupported(expr):
+        return None
+    order, seen = [], set()
+
+    def visit(node):                       # children before parents
+        if node in seen:
+            return
+        seen.add(node)
+        if not (node.is_Symbol or node.is_number):
+            for a in node.args:
+                visit(a)
+        order.append(node)
+
+    visit(expr)
+
+    def bound(name):
+        d = sympy.Dummy()
+        gp.bind[d] = name
+        return d
+
+    vals = {}
+
+    def V(node):                           # a symbol standing for the node's value on X
+        if node.is_number:
+            return node
+        if node not in vals:
+            if node.is_Symbol:
+                vals[node] = node
+            else:
+                name = nat.memo.get(node)
+                vals[node] = bound(name if name is not None else gp._print(node))
+        return vals[node]
+
+    adj = {expr: [sympy.Integer(1)]}
+    grad = {}
+    for node in reversed(order):
+        terms = adj.pop(node, None)
+        if terms is None or node.is_number:
+            continue
+        A = sympy.Add(*terms)
+        if node.is_Symbol:
+            grad[node] = A
+            continue
+        if not (A.is_Symbol or A.is_number):
+            A = bound(gp._print(A))
+
+        def push(child, contribution):
+            if not child.is_number:
+                adj.setdefault(child, []).append(contribution)
+
+        args = node.args
+        if isinstance(node, sympy.Add):
+            for a in args:
+                push(a, A)
+        elif isinstance(node, sympy.Mul):
+            for i, a in enumerate(args):
+                if not a.is_number:
+                    push(a, A * sympy.Mul(*[V(b) for j, b in enumerate(args) if j != i]))
+        elif isinstance(node, sympy.Pow):
+            b, e = args
+            if not e.is_number:
+                return None
+            if e == sympy.Rational(1, 2):        # d sqrt(b) = 1 / (2 sqrt(b))
+                push(b, A * sympy.Rational(1, 2) / V(node))
+            else:
+                push(b, A * e * sympy.Pow(V(b), e - 1))
+        elif isinstance(node, (sympy.sin, sympy.cos)):
+            a = args[0]
+            sc = nat.memo.get(("sincos", a))
+            s_, c_ = (bound(sc[0]), bound(sc[1])) if sc else (sympy.sin(V(a)), sympy.cos(V(a)))
+            push(a, A * c_ if isinstance(node, sympy.sin) else -A * s_)
+        elif isinstance(node, sympy.exp):
+            push(args[0], A * V(node))
+        elif isinstance(node, sympy.log):
+            push(args[0], A / V(args[0]))
+        else:
+            return None
+    out = []
+    for v in variables:
+        g = grad.get(v)
+        if g is None or g == 0:
+            out.append(None)
+        else:
+            out.append(gp._print(g) if not g.is_Symbol else gp.bind.get(g, None)
+                       or gp._print(g))
+    return out
+
+
 def interval_source(exprs, variables, mean_value=True, name="ikernel"):
-    """Python source of a numba batch kernel evaluating ``exprs`` over boxes of ``variables``."""
+    """Python source of a numba batch kernel evaluating ``exprs`` over boxes of ``variables``.
+
+    ``mean_value``: True / False for every expression, or one flag per expression."""
     exprs, variables = _prepare(exprs, variables)
     n, k = len(variables), len(exprs)
+    mvs = [bool(mean_value)] * k if np.ndim(mean_value) == 0 else [bool(b) for b in mean_value]
+    if len(mvs) != k:
+        raise CodegenError(f"mean_value needs one flag per expression ({k}), got {len(mvs)}")
+    mean_value = any(mvs)
     body = []
     ind = " " * 8
     for j, v in enumerate(variables):
@@ -361,7 +494,8 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
     res = [nat._print(e) for e in exprs]
     body += nat.lines
     if mean_value:
-        grads = [[sympy.diff(e, v) for v in variables] for e in exprs]
+        grads = [[sympy.diff(e, v) if mv and _reverse_unsupported(e) else 0
+                  for v in variables] for e, mv in zip(exprs, mvs)]
         for j in range(n):
             body.append(f"m{j} = i_mid(v{j}_lo, v{j}_hi)")
             body.append(f"d{j}_lo, d{j}_hi = i_sub(v{j}_lo, v{j}_hi, m{j}, m{j})")
@@ -371,18 +505,25 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
         for j in range(n):
             body.append(f"m{j}x_lo = m{j}")
             body.append(f"m{j}x_hi = m{j}")
-        mres = [mid._print(e) for e in exprs]
+        mres = [mid._print(e) if mv else None for e, mv in zip(exprs, mvs)]
         body += mid.lines
         gp = IntervalPrinter({v: f"v{j}" for j, v in enumerate(variables)}, prefix="c",
                              flag="flm")
         # gradients share subexpressions among themselves, and the (flag-free) sin/cos
         # enclosures of the natural form
         gp.memo = {k: v for k, v in nat.memo.items() if isinstance(k, tuple)}
-        gres = [[None if g == 0 else gp._print(g) for g in row] for row in grads]
+        gres = []
+        for e, mv, row in zip(exprs, mvs, grads):
+            rev = _reverse_gradient(e, variables, nat, gp) if mv else None
+            gres.append(rev if rev is not None else
+                        [None if g == 0 else gp._print(g) for g in row])
+        # the reverse pass reuses values of the natural form: a domain problem there voids
+        # the mean-value form too
+        body.append("flm = max(flm, fl)")
         body += gp.lines
     for r in range(k):
         body.append(f"r_lo, r_hi = {res[r]}_lo, {res[r]}_hi")
-        if mean_value:
+        if mvs[r]:
             body.append(f"s_lo, s_hi = {mres[r]}_lo, {mres[r]}_hi")
             for j in range(n):
                 if gres[r][j] is None:
@@ -565,14 +706,26 @@ class IntervalFunction:
             self._fn = _load(self.source, "ikernel")
         return self._fn
 
-    def __call__(self, lo, hi):
+    def __call__(self, lo, hi, out=None):
+        """``out``: optional ``(out_lo, out_hi, flag)`` to write into (C-contiguous float64
+        ``(nexpr, N)`` twice and int64 ``(N,)``), so that a loop can reuse its buffers."""
         n = len(self.variables)
         lo = _columns(lo, n)
         hi = _columns(hi, n)
         N = lo.shape[1]
-        out_lo = np.empty((len(self.exprs), N))
-        out_hi = np.empty((len(self.exprs), N))
-        flag = np.zeros(N, dtype=np.int64)
+        if out is None:
+            out_lo = np.empty((len(self.exprs), N))
+            out_hi = np.empty((len(self.exprs), N))
+            flag = np.zeros(N, dtype=np.int64)
+        else:
+            out_lo, out_hi, flag = out
+            shape = (len(self.exprs), N)
+            if (out_lo.shape != shape or out_hi.shape != shape or flag.shape != (N,)
+                    or flag.dtype != np.int64 or not all(a.flags.c_contiguous and
+                                                         a.dtype == np.float64
+                                                         for a in (out_lo, out_hi))):
+                raise ValueError(f"out= needs float64 arrays of shape {shape} and an int64 "
+                                 f"array of shape ({N},), all C-contiguous")
         if N:
             _numba.call(self.fn, N, lo, hi, out_lo, out_hi, flag)
         return out_lo, out_hi, flag

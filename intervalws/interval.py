@@ -273,7 +273,16 @@ def i_div(a, b, c, d):
 
 @njit
 def i_inv(a, b):
-    return i_div(1.0, 1.0, a, b)
+    """1 / [a, b] with two divisions (``i_div`` needs eight); a divisor containing 0 gives the
+    hull of the reciprocal set: [1/b, +inf] for [0, b], [-inf, 1/a] for [a, 0], the whole line
+    when 0 is interior. Selects instead of branches, and no division by zero (numba's Python
+    error model would raise), so that batch loops stay vectorizable."""
+    qlo = dn(1.0 / (b if b != 0.0 else 1.0))
+    qhi = up(1.0 / (a if a != 0.0 else 1.0))
+    nz = (a > 0.0) | (b < 0.0)
+    lo = qlo if nz | ((a == 0.0) & (b > 0.0)) else -_INF
+    hi = qhi if nz | ((b == 0.0) & (a < 0.0)) else _INF
+    return lo, hi
 
 
 @njit

@@ -273,3 +273,55 @@ def test_cached_package_kernels_depend_on_the_interval_arithmetic():
     assert type(loc).__name__ == "DependencyStampedLocator"
     assert loc.get_source_stamp()[1] == _numba.dependency_hash()
     assert len(_numba.dependency_hash()) == 16
+
+
+def test_reverse_mode_gradient_gives_a_sound_first_order_tight_mean_value_form():
+    """The mean-value form's gradient comes from one reverse pass (codegen._reverse_gradient),
+    with a rule per node type. Expressions using every rule (sums, products of up to four
+    factors, integer, negative and half-integer powers, sqrt, sin, cos, exp, log): on boxes
+    of relative width 1e-4 the combined enclosure (1) holds the exact values at the corners
+    and random points (mpmath, 50 digits), (2) is at most 1.05 times the true range (1.005 in the median) (dense
+    sampling: a mean-value form with a wrong gradient is either unsound at a corner or
+    visibly wider, since its width is sum |df/dx_j| w_j + O(w^2)) and (3) narrower than the
+    natural form (the mean-value part is in use)."""
+    x, y, z = V = sympy.symbols("x y z")
+    exprs = [
+        (x + y) * (y - z) * (z + x) * x - x * y,
+        sympy.sin(x * y) + sympy.cos(x - y) * x - y,
+        sympy.exp(x * y) - sympy.log(x + y**2) * z,
+        sympy.sqrt(x**2 + y) * x - y / (x + 2) + (x * y) ** -2 - x,
+        x**3 * y ** sympy.Rational(-1, 2) - (x * z + 3) ** sympy.Rational(3, 2) + z * x,
+        8 * x * (y + sympy.sqrt(4 - x**2 - z**2)) - 8 * (x + sympy.sqrt(4 - y**2 - z**2)) * y,
+    ]
+    assert not interval_source(exprs, V).count("sympy_diff")
+    mv = IntervalFunction(exprs, V, mean_value=True)
+    nat = IntervalFunction(exprs, V, mean_value=False)
+    rng = np.random.default_rng(5)
+    n = 40
+    c = rng.uniform(0.5, 1.3, (3, n))
+    w = 1e-4 * rng.uniform(0.2, 1.0, (3, n))
+    blo, bhi = c - w / 2, c + w / 2
+    a, b, fl = mv(blo, bhi)
+    cn, dn_, _ = nat(blo, bhi)
+    assert np.all(fl == 0)
+    assert not _check_enclosures(exprs, V, blo, bhi, a, b, rng, npts=6)
+    fs = sympy.lambdify(V, exprs, modules="mpmath")
+    corners = np.array(np.meshgrid(*[[0, 1]] * 3, indexing="ij")).reshape(3, -1)
+    ratios = []
+    for k in range(n):
+        pts = [blo[:, k] + corners[:, q] * (bhi[:, k] - blo[:, k]) for q in range(8)]
+        pts += list(rng.uniform(blo[:, k], bhi[:, k], (200, 3)))
+        with mpmath.workdps(50):
+            vals = np.array([[float(v) for v in fs(*[mpmath.mpf(float(t)) for t in p])]
+                             for p in pts])
+            for p, row in zip(pts[:8], vals[:8]):
+                exact = fs(*[mpmath.mpf(float(t)) for t in p])
+                for r, v in enumerate(exact):
+                    assert mpmath.mpf(a[r, k]) <= v <= mpmath.mpf(b[r, k]), (r, k, p)
+        rng_w = vals.max(axis=0) - vals.min(axis=0)
+        ratios.append((b[:, k] - a[:, k]) / rng_w)
+    ratios = np.array(ratios)
+    assert np.all(ratios <= 1.05), ratios.max(axis=0)
+    assert np.all(np.median(ratios, axis=0) <= 1.005), np.median(ratios, axis=0)
+    assert np.all(b - a <= dn_ - cn)
+    assert np.all(np.mean(b - a, axis=1) < 0.9 * np.mean(dn_ - cn, axis=1))
