@@ -19,6 +19,7 @@ from .aspects import aspects, basic_regions, uniqueness_domains, sheet_graph
 from .trajectory import check_trajectory, TrajectoryResult
 from .assembly import find_assembly_mode_path, AssemblyPath
 from .report import report
+from .setinv import pave_set, SetPaving
 
 __version__ = "0.1.0"
 
@@ -26,5 +27,6 @@ __all__ = [
     "ModelError", "Model", "load_model", "list_models", "Paving", "INSIDE", "OUTSIDE",
     "UNDECIDED", "PENDING", "map_workspace", "map_joint_space", "resume", "components",
     "aspects", "basic_regions", "uniqueness_domains", "sheet_graph", "check_trajectory",
-    "TrajectoryResult", "find_assembly_mode_path", "AssemblyPath", "report", "__version__",
+    "TrajectoryResult", "find_assembly_mode_path", "AssemblyPath", "report", "pave_set", "SetPaving",
+    "__version__",
 ]
