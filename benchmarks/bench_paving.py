@@ -7,23 +7,29 @@
     both tools:
       * Codac 2.x: ``codac.sivia(X0, AnalyticFunction([x], vec(...)), Y, eps)``; its undecided
         volume is the sum of the volumes of ``paving.boxes(PavingInOut.bound)``;
-      * intervalws: the same sympy expressions compiled by ``codegen.IntervalFunction``
-        (natural ∩ mean-value form, outward rounding, sqrt domain flag) in a batched
-        bisection loop (:func:`pave_predicate`): a whole frontier per kernel call, numpy
-        bisection, boxes of max width <= eps not split (Codac's rule).
+      * intervalws: ``intervalws.pave_set`` on the same sympy expressions (generated kernel:
+        natural form intersected with a mean-value form whose gradient comes from one
+        reverse pass, outward rounding, sqrt domain flag; a whole frontier per kernel call,
+        a compiled classification/bisection pass, boxes of max width <= eps not split:
+        Codac's rule, and its bisection point 0.49). Both tools keep the leaf boxes.
 (b) 3-RPR (default cuspidal design), platform angle alpha = 0: the (x, y) in [-32, 32]^2 with
     every leg length rho_i in [1/2, 32], i.e. ``rho_i^2 = q_i(x, y)`` in [1/4, 1024] (an
     intersection of three annuli), same two tools.
 (c) The tool a user would otherwise write: a uniform grid of float samples, one per cell of
-    size eps, evaluating the same predicate (``codegen.FloatFunction``; proves nothing).
+    size eps, evaluating the same predicate (``codegen.FloatFunction``; proves nothing), in
+    numpy (meshgrid, compiled evaluation, comparisons). The compiled evaluation alone, on
+    prebuilt points, is printed too: it is the floor of any sampling code. Set (a) is also
+    run at eps / 2 (without Codac), where the grid has 8x the points and the paver about 4x
+    the boxes (the undecided boxes cover a surface).
 (d) ``intervalws.map_workspace("orthoglide", eps)``: the full certified IKP solution-count map
     (all 8 working modes, Krawczyk) at eps 0.2 and 0.1, against the published CAD time of
     source 001 for the Orthoglide (37.8 s, parallel singularity plot).
 
 Times are wall clock and process CPU time (all threads; the machine is shared, so CPU
 time is the steadier figure), best of ``--repeat`` runs, numba compilation excluded (one warm-up
-run), all tools in one process. Codac is optional: without ``import codac`` its part is
-skipped with a message.
+run), all tools in one process. Codac runs last: its import switches the process's rounding
+mode to upward and starts a thread, which slowed the intervalws runs after it by about 30 %.
+Codac is optional: without ``import codac`` its part is skipped with a message.
 
 Run: ``python benchmarks/bench_paving.py [--quick] [--eps 0.05] [--repeat 3]``.
 """
@@ -39,7 +45,7 @@ import sympy
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import intervalws as iw  # noqa: E402
-from intervalws.codegen import FloatFunction, IntervalFunction  # noqa: E402
+from intervalws.codegen import FloatFunction  # noqa: E402
 
 CAD_ORTHOGLIDE_S = 37.8   # source 001: Orthoglide parallel singularity plot with CAD
 
@@ -86,55 +92,21 @@ def rpr_set():
 # ---------------------------------------------------------------------------------------------
 
 # Codac's sivia bisects the widest side at 0.49 of its width (checked: with 0.49 both tools
-# produce the same 3,729 boundary boxes on set (b)); the same ratio here puts both tools on the
-# same subdivision, so that the undecided volumes compare the enclosures, not the grids.
-# ``--split-ratio 0.5`` gives the midpoint rule of the 2026-12-12 figures.
+# produce the same 3,729 boundary boxes on set (b)); ``intervalws.pave_set`` uses the same rule
+# by default, so the undecided volumes compare the enclosures, not the grids.
 SPLIT_RATIO = 0.49
 
 
-def pave_predicate(fn, box_lo, box_hi, eps, ylo, yhi, ratio=None):
-    """Pave {X in box : f(X) in Y} with the interval kernel ``fn``; returns a dict of volumes.
+def pave_predicate(variables, exprs, box_lo, box_hi, eps, ylo, yhi, ratio=None):
+    """``intervalws.pave_set`` on the set; returns its volumes and box counts.
 
-    A box is inside when ``flag == 0`` (every sqrt argument >= 0 on the box) and the
-    enclosure of f lies in Y; outside when ``flag == 2`` (f undefined on the whole box) or
-    some component's enclosure misses Y; otherwise bisected across its widest side, at
-    ``ratio`` of it (default ``SPLIT_RATIO``), while that width exceeds eps, else undecided.
-    """
+    The leaves are kept (a map, like Codac's paving), volumes are summed from them."""
     ratio = SPLIT_RATIO if ratio is None else ratio
-    d = box_lo.size
-    flo = box_lo.reshape(d, 1).copy()
-    fhi = box_hi.reshape(d, 1).copy()
-    yl, yh = ylo[:, None], yhi[:, None]
-    vin = vund = 0.0
-    nin = nund = nout = 0
-    while flo.shape[1]:
-        olo, ohi, flag = fn(flo, fhi)
-        inside = (flag == 0) & np.all(olo >= yl, axis=0) & np.all(ohi <= yh, axis=0)
-        outside = (flag == 2) | np.any(ohi < yl, axis=0) | np.any(olo > yh, axis=0)
-        w = fhi - flo
-        vol = np.prod(w, axis=0)
-        rest = ~(inside | outside)
-        wmax = w.max(axis=0)
-        final = rest & ~(wmax > eps)
-        vin += vol[inside].sum()
-        vund += vol[final].sum()
-        nin += int(inside.sum())
-        nund += int(final.sum())
-        nout += int(outside.sum())
-        split = np.flatnonzero(rest & (wmax > eps))
-        if split.size == 0:
-            break
-        lo, hi, w = flo[:, split], fhi[:, split], w[:, split]
-        k = np.argmax(w, axis=0)
-        cols = np.arange(split.size)
-        m = lo[k, cols] + ratio * (hi[k, cols] - lo[k, cols])
-        hi1 = hi.copy()
-        hi1[k, cols] = m
-        lo2 = lo.copy()
-        lo2[k, cols] = m
-        flo = np.concatenate([lo, lo2], axis=1)
-        fhi = np.concatenate([hi1, hi], axis=1)
-    return dict(inside=vin, undecided=vund, n_inside=nin, n_undecided=nund, n_outside=nout)
+    p = iw.pave_set(exprs, variables, list(zip(box_lo, box_hi)), list(zip(ylo, yhi)), eps,
+                    ratio=ratio)
+    return dict(inside=p.volume("inside"), undecided=p.volume("undecided"),
+                n_inside=int((p.status == 1).sum()), n_undecided=int((p.status == 2).sum()),
+                n_outside=int((p.status == 0).sum()), n_evaluated=p.n_evaluated)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -224,14 +196,18 @@ def grid_sampling(ff, box_lo, box_hi, eps, ylo, yhi):
     return float(ok.sum() * np.prod(h)), pts.shape[1]
 
 
-def best_of(fn, repeat):
-    """(best wall time, best CPU time of the process, result); CPU time sums the threads."""
+def best_of(fn, repeat, min_total=1.0):
+    """(best wall time, best CPU time of the process, result); CPU time sums the threads.
+    Fast functions run more often than ``repeat`` (until ``min_total`` seconds, at most 50
+    runs): the best of few runs of a 15 ms call is mostly noise on a shared machine."""
     best, bcpu, res = np.inf, np.inf, None
-    for _ in range(repeat):
+    k, start = 0, time.perf_counter()
+    while k < repeat or (time.perf_counter() - start < min_total and k < 50):
         t0, c0 = time.perf_counter(), time.process_time()
         res = fn()
         best = min(best, time.perf_counter() - t0)
         bcpu = min(bcpu, time.process_time() - c0)
+        k += 1
     return (best, bcpu), res
 
 
@@ -241,20 +217,55 @@ def _fmt(t):
     return f"{t[0]:8.3f} s wall, {t[1]:8.3f} s CPU"
 
 
-def compare_set(label, spec, eps, repeat, codac, rows):
+def compare_set(label, spec, eps, repeat, rows):
+    """intervalws and the float grid on one set; returns what the Codac phase needs."""
     variables, exprs, ylo, yhi, blo, bhi = spec
-    fn = IntervalFunction(exprs, variables, mean_value=True)
     ff = FloatFunction(exprs, variables)
-    pave_predicate(fn, blo, bhi, max(eps, 0.5), ylo, yhi)        # warm-up (compile/load)
+    pave_predicate(variables, exprs, blo, bhi, max(eps, 0.5), ylo, yhi)   # warm-up
     grid_sampling(ff, blo, bhi, max(eps, 0.5), ylo, yhi)
-    t_ours, ours = best_of(lambda: pave_predicate(fn, blo, bhi, eps, ylo, yhi), repeat)
+    t_ours, ours = best_of(lambda: pave_predicate(variables, exprs, blo, bhi, eps, ylo, yhi),
+                           repeat)
     t_grid, (vgrid, npts) = best_of(lambda: grid_sampling(ff, blo, bhi, eps, ylo, yhi), repeat)
     print(f"\n{label}, eps = {eps}")
     print(f"  intervalws: {_fmt(t_ours)}  inside {ours['inside']:.4f}  undecided "
           f"{ours['undecided']:.4f}  ({ours['n_inside']} inside, {ours['n_undecided']} "
-          f"undecided boxes)")
+          f"undecided boxes, {ours['n_evaluated']:,} evaluated)")
     rows.append((label, eps, "intervalws paver", t_ours, ours["inside"], ours["undecided"]))
-    if codac is not None:
+    n = np.ceil((bhi - blo) / eps).astype(int)
+    pts = np.stack([g.ravel() for g in np.meshgrid(
+        *[blo[j] + (np.arange(n[j]) + 0.5) * (bhi[j] - blo[j]) / n[j] for j in range(blo.size)],
+        indexing="ij")])
+    t_kern, _ = best_of(lambda: ff(pts), repeat)
+    del pts
+    print(f"  float grid: {_fmt(t_grid)}  estimated volume {vgrid:.4f} "
+          f"({npts:,} samples, no proof); time grid / intervalws = "
+          f"{t_grid[0] / t_ours[0]:.3f}x wall, {t_grid[1] / t_ours[1]:.3f}x CPU")
+    print(f"  (its compiled evaluation alone, points prebuilt: {_fmt(t_kern)}; "
+          f"/ intervalws = {t_kern[0] / t_ours[0]:.3f}x wall)")
+    rows.append((label, eps, "float grid (no proof)", t_grid, vgrid, float("nan")))
+    return dict(label=label, spec=spec, eps=eps, t=t_ours, res=ours)
+
+
+def codac_phase(records, repeat, rows):
+    """Codac's sivia on the same sets. Run last: ``import codac`` switches the process's
+    floating-point rounding mode to upward and starts a thread, which would slow down
+    whatever runs after it (intervalws kernels stay sound under any rounding mode,
+    tests/test_interval.py)."""
+    try:
+        import codac
+    except ImportError:
+        print("\ncodac is not importable (pip install codac): skipping the Codac comparisons")
+        return
+    import ctypes
+    try:
+        libc = ctypes.CDLL(None)
+        print(f"\nCodac {getattr(codac, '__version__', '')}: rounding mode after import "
+              f"{libc.fegetround():#x} (0 = to nearest, 0x800 = upward)")
+    except (OSError, AttributeError):
+        pass
+    for rec in records:
+        variables, exprs, ylo, yhi, blo, bhi = rec["spec"]
+        eps, ours, t_ours, label = rec["eps"], rec["res"], rec["t"], rec["label"]
         # Codac is single-threaded and has no JIT; sivia alone is timed (box extraction not)
         t_c = (np.inf, np.inf)
         for _ in range(repeat):
@@ -262,6 +273,7 @@ def compare_set(label, spec, eps, repeat, codac, rows):
             t_c = (min(t_c[0], tc[0]), min(t_c[1], tc[1]))
             if tc[1] > 5.0:          # slow runs: once is enough
                 break
+        print(f"\n{label}, eps = {eps}")
         print(f"  Codac sivia:{_fmt(t_c)}  inside {cres['inside']:.4f}  undecided "
               f"{cres['undecided']:.4f}  ({cres['n_inside']} inner, {cres['n_undecided']} "
               f"boundary boxes)")
@@ -273,10 +285,6 @@ def compare_set(label, spec, eps, repeat, codac, rows):
         hi_ok = cres["inside"] <= ours["inside"] + ours["undecided"] + 1e-9
         print(f"  consistency (each inside <= other's inside + undecided): "
               f"{'ok' if lo_ok and hi_ok else 'FAILED'}")
-    print(f"  float grid: {_fmt(t_grid)}  estimated volume {vgrid:.4f} "
-          f"({npts:,} samples, no proof); time grid / intervalws = "
-          f"{t_grid[0] / t_ours[0]:.3f}x wall")
-    rows.append((label, eps, "float grid (no proof)", t_grid, vgrid, float("nan")))
 
 
 def main(argv=None):
@@ -294,18 +302,16 @@ def main(argv=None):
     print(f"intervalws predicate paver: bisection at {args.split_ratio} of the widest side")
     eps = args.eps or (0.1 if args.quick else 0.05)
     eps_r = args.eps_3rpr or (0.5 if args.quick else 0.1)
-    try:
-        import codac
-    except ImportError:
-        codac = None
-        print("codac is not importable (pip install codac): skipping the Codac comparisons")
     import numba
     print(f"numba threads: {numba.get_num_threads()}")
     rows = []
-    compare_set("(a) Orthoglide (+,+,+) det A >= 0", orthoglide_set(), eps, args.repeat,
-                codac, rows)
-    compare_set("(b) 3-RPR alpha = 0, rho_i in limits", rpr_set(), eps_r, args.repeat, codac,
-                rows)
+    recs = [compare_set("(a) Orthoglide (+,+,+) det A >= 0", orthoglide_set(), eps,
+                        args.repeat, rows)]
+    if not args.quick:
+        compare_set("(a) Orthoglide (+,+,+) det A >= 0", orthoglide_set(), eps / 2,
+                    args.repeat, rows)
+    recs.append(compare_set("(b) 3-RPR alpha = 0, rho_i in limits", rpr_set(), eps_r,
+                            args.repeat, rows))
     if not args.no_map:
         print("\n(d) map_workspace('orthoglide', eps): certified IKP solution counts")
         iw.map_workspace("orthoglide", 0.5)        # warm-up: compile / load the kernels
@@ -321,6 +327,7 @@ def main(argv=None):
                          p.volume("inside"), p.volume("undecided")))
         rows.append(("(d) map_workspace orthoglide", "-", "CAD (source 001, published)",
                      (CAD_ORTHOGLIDE_S, float("nan")), float("nan"), float("nan")))
+    codac_phase(recs, args.repeat, rows)
     print("\nSummary")
     print(f"{'set':<40}{'eps':>6}  {'tool':<28}{'wall s':>9}{'CPU s':>9}{'inside vol':>12}"
           f"{'undecided':>11}")

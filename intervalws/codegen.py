@@ -40,7 +40,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from . import _numba
 
 __all__ = ["CodegenError", "IntervalPrinter", "enclose_constant", "interval_source", "single_use",
-           "float_source", "IntervalFunction", "FloatFunction", "compile_interval",
+           "float_source", "IntervalFunction", "PredicateKernel", "FloatFunction", "compile_interval",
            "compile_float", "cache_dir"]
 
 
@@ -177,6 +177,9 @@ class IntervalPrinter(Printer):
         if coeff == -1:
             inner = self._print(rest)
             return self._emit(f"i_neg({self._ab(inner)})")
+        if coeff != 1:
+            # the product without its coefficient is memoized: c * P and c' * P share P
+            return self._scale(self._print(rest), coeff)
         factors = list(rest.args) if rest.is_Mul else [rest]
         nums, dens = [], []
         for f in factors:
@@ -185,9 +188,19 @@ class IntervalPrinter(Printer):
             else:
                 nums.append(f)
         nums.sort(key=sympy.default_sort_key)
-        acc = self._print(nums[0]) if nums else None
-        for f in nums[1:]:
-            acc = self._emit(f"i_mul({self._ab(acc)}, {self._ab(self._print(f))})")
+        # partial products are memoized too (a*b*c after a*b reuses it)
+        acc, start = None, 0
+        for i in range(len(nums) - 1, 1, -1):
+            key = ("prod",) + tuple(nums[:i])
+            if key in self.memo:
+                acc, start = self.memo[key], i
+                break
+        if acc is None and nums:
+            acc, start = self._print(nums[0]), 1
+        for i in range(start, len(nums)):
+            acc = self._emit(f"i_mul({self._ab(acc)}, {self._ab(self._print(nums[i]))})")
+            if i >= 1:
+                self.memo[("prod",) + tuple(nums[:i + 1])] = acc
         if dens:
             # a product with the reciprocal, printed (and memoized) once per denominator:
             # gradients of sqrt terms divide many numerators by the same few roots, and one
@@ -195,8 +208,6 @@ class IntervalPrinter(Printer):
             inv = self._inverse(sympy.Mul(*dens))
             acc = inv if acc is None else \
                 self._emit(f"i_mul({self._ab(acc)}, {self._ab(inv)})")
-        if coeff != 1:
-            acc = self._scale(acc, coeff)
         return acc
 
     def _scale(self, acc, coeff):
@@ -474,10 +485,22 @@ def _reverse_gradient(expr, variables, nat, gp):
     return out
 
 
-def interval_source(exprs, variables, mean_value=True, name="ikernel"):
+def interval_source(exprs, variables, mean_value=True, name="ikernel", predicate=False,
+                    indexed=False, candidates=False):
     """Python source of a numba batch kernel evaluating ``exprs`` over boxes of ``variables``.
 
-    ``mean_value``: True / False for every expression, or one flag per expression."""
+    ``mean_value``: True / False for every expression, or one flag per expression.
+
+    ``predicate=True`` gives a set-inversion kernel ``(lo, hi, ylo, yhi, eps, st, kdim)``
+    instead: no enclosure is stored, each box gets a status ``st`` (int8: 0 outside, i.e.
+    some enclosure misses its ``[ylo[r], yhi[r]]`` or the box lies outside a sqrt/log domain;
+    1 inside, i.e. every enclosure within its interval and the whole box in the domain; 4
+    to bisect, i.e. neither and some side wider than ``eps``; 2 undecided, i.e. neither and
+    no side wider) and ``kdim`` (int8), the side that is widest in units of ``eps`` (the
+    first on ties). With ``candidates=True`` the status of a box that is neither proved
+    nor partly outside a domain gets bit 8 (a tighter form may decide it); with
+    ``indexed=True`` the kernel takes a last argument ``sel`` and processes only the boxes
+    ``sel`` lists."""
     exprs, variables = _prepare(exprs, variables)
     n, k = len(variables), len(exprs)
     mvs = [bool(mean_value)] * k if np.ndim(mean_value) == 0 else [bool(b) for b in mean_value]
@@ -490,6 +513,9 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
         body.append(f"v{j}_lo = lo[{j}, i]")
         body.append(f"v{j}_hi = hi[{j}, i]")
     body.append("fl = 0")
+    if predicate:
+        body.append("pin = True")
+        body.append("pout = False")
     nat = IntervalPrinter({v: f"v{j}" for j, v in enumerate(variables)}, prefix="a")
     res = [nat._print(e) for e in exprs]
     body += nat.lines
@@ -534,22 +560,51 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
             body.append("if flm == 0 and s_lo <= s_hi:")
             body.append("    r_lo = max(r_lo, s_lo)")
             body.append("    r_hi = min(r_hi, s_hi)")
-        body.append(f"out_lo[{r}, i] = r_lo")
-        body.append(f"out_hi[{r}, i] = r_hi")
-    body.append("flag[i] = fl")
+        if predicate:
+            body.append(f"pin = pin & (r_lo >= ylo[{r}]) & (r_hi <= yhi[{r}])")
+            body.append(f"pout = pout | (r_hi < ylo[{r}]) | (r_lo > yhi[{r}])")
+        else:
+            body.append(f"out_lo[{r}, i] = r_lo")
+            body.append(f"out_hi[{r}, i] = r_hi")
+    if predicate:
+        body.append("pin = pin & (fl == 0)")
+        body.append("pout = pout | (fl == 2)")
+        body.append("pbest = -1.0")
+        body.append("pk = 0")
+        for j in range(n):
+            body.append(f"pw = (v{j}_hi - v{j}_lo) / eps[{j}]")
+            body.append(f"pk = {j} if pw > pbest else pk")
+            body.append("pbest = pw if pw > pbest else pbest")
+        body.append("ps = 2")
+        body.append("ps = 4 if pbest > 1.0 else ps")
+        body.append("ps = 1 if pin else ps")
+        body.append("ps = 0 if pout else ps")
+        if candidates:
+            body.append("ps = ps | 8 if (fl == 0) & ((ps == 2) | (ps == 4)) else ps")
+        body.append("st[i] = ps")
+        body.append("kdim[i] = pk")
+    else:
+        body.append("flag[i] = fl")
     src = _HEADER.format(ihash=_interval_hash())
     src += f"\n\n# variables: {[str(v) for v in variables]}\n"
     for r, e in enumerate(exprs):
         src += f"# out[{r}] = {sympy.sstr(e)[:2000]}\n"
-    src += f"@kernel\ndef {name}(lo, hi, out_lo, out_hi, flag):\n"
+    if predicate:
+        sel = ", sel" if indexed else ""
+        src += f"@kernel\ndef {name}(lo, hi, ylo, yhi, eps, st, kdim{sel}):\n"
+    else:
+        src += f"@kernel\ndef {name}(lo, hi, out_lo, out_hi, flag):\n"
     split = _split_libm(body)
     if split is None:
-        src += "    for i in prange(lo.shape[1]):\n"
+        if indexed:
+            src += "    for t in prange(sel.size):\n        i = sel[t]\n"
+        else:
+            src += "    for i in prange(lo.shape[1]):\n"
         src += "\n".join(ind + line for line in body) + "\n"
         return src
     first, second, nrow, nflag = split
     ind3 = " " * 12
-    src += "    n = lo.shape[1]\n"
+    src += "    n = sel.size\n" if indexed else "    n = lo.shape[1]\n"
     src += f"    for blk in prange((n + {_BLOCK - 1}) // {_BLOCK}):\n"
     src += f"        i0 = blk * {_BLOCK}\n"
     src += f"        i1 = min(n, i0 + {_BLOCK})\n"
@@ -560,7 +615,7 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel"):
     src += "        u0 = np.uint64(i0)\n"
     for part in (first, second):
         src += "        for j in range(np.uint64(i1 - i0)):\n"
-        src += f"{ind3}i = u0 + j\n"
+        src += f"{ind3}i = sel[u0 + j]\n" if indexed else f"{ind3}i = u0 + j\n"
         src += "\n".join(ind3 + line for line in part) + "\n"
     return src
 
@@ -729,6 +784,24 @@ class IntervalFunction:
         if N:
             _numba.call(self.fn, N, lo, hi, out_lo, out_hi, flag)
         return out_lo, out_hi, flag
+
+
+class PredicateKernel:
+    """Set-inversion kernel of ``exprs`` (see ``interval_source(..., predicate=True)``):
+    ``fn(lo, hi, ylo, yhi, eps, st, kdim)`` writes a status and a bisection side per box."""
+
+    def __init__(self, exprs, variables, mean_value=True, indexed=False, candidates=False):
+        self.exprs = [sympy.sympify(e) for e in exprs]
+        self.variables = list(variables)
+        self.source = interval_source(self.exprs, self.variables, mean_value, name="pkernel",
+                                      predicate=True, indexed=indexed, candidates=candidates)
+        self._fn = None
+
+    @property
+    def fn(self):
+        if self._fn is None:
+            self._fn = _load(self.source, "pkernel")
+        return self._fn
 
 
 class FloatFunction:

@@ -33,8 +33,9 @@ import math
 import numpy as np
 import sympy
 
-from ._numba import njit
-from .codegen import IntervalFunction, single_use
+from . import _numba
+from ._numba import kernel, njit, prange
+from .codegen import PredicateKernel, single_use
 
 __all__ = ["pave_set", "SetPaving"]
 
@@ -61,6 +62,7 @@ class SetPaving:
         self.complete = complete
         self.n_evaluated = n_evaluated
         self._spec = spec
+        self._volumes = None
 
     def __len__(self):
         return self.status.size
@@ -72,8 +74,11 @@ class SetPaving:
     def volume(self, status="inside"):
         """Total volume of the boxes with ``status`` (a name or a code)."""
         code = STATUS_NAMES[status] if isinstance(status, str) else int(status)
-        sel = self.status == code
-        return float(np.prod(self.upper[sel] - self.lower[sel], axis=1).sum())
+        if code not in (OUTSIDE, INSIDE, UNDECIDED, PENDING):
+            raise ValueError(f"unknown status {status!r}")
+        if self._volumes is None:        # one pass for every status, no temporaries
+            self._volumes = _status_volumes(self.lower, self.upper, self.status)
+        return float(self._volumes[code])
 
     def boxes(self, status="inside"):
         """(lower, upper) arrays of the boxes with ``status``."""
@@ -144,10 +149,12 @@ def pave_set(exprs, variables, box, y, eps, *, ratio=0.49, max_boxes=None, resum
         raise ValueError(f"max_boxes must be >= 1, got {max_boxes}")
     spec = (tuple(map(str, variables)), tuple(exprs), b.tobytes(),
             yy.tobytes(), ev.tobytes(), float(ratio))
-    fn = _function(exprs, variables)
+    nat, mvk = _function(exprs, variables)
     ylo, yhi = yy[:, 0].copy(), yy[:, 1].copy()
     k = len(exprs)
-    ws = _Buffers(d, k)
+    ws = _Buffers.take(d, k)
+    kern = nat.fn
+    kern_mv = mvk.fn if mvk is not None else None
     n_eval = 0
     if resume is not None:
         if not isinstance(resume, SetPaving) or resume._spec != spec:
@@ -164,16 +171,21 @@ def pave_set(exprs, variables, box, y, eps, *, ratio=0.49, max_boxes=None, resum
         if n_eval >= budget:
             ws.add_leaves(flo.T, fhi.T, np.full(n, PENDING, dtype=np.int8))
             break
-        out = ws.outputs(n)
-        fn(flo, fhi, out=out)
+        st, kdim, idx, sidx = ws.scratch(n)
+        _numba.call(kern, n, flo, fhi, ylo, yhi, ev, st, kdim)
+        if kern_mv is not None:
+            m = _candidates(st, idx)
+            if m:
+                _numba.call(kern_mv, m, flo, fhi, ylo, yhi, ev, st, kdim, idx[:m])
         n_eval += n
         ws.reserve(n)
-        nleaf, nsplit = _classify_split(flo, fhi, out[0], out[1], out[2], ylo, yhi, ev,
-                                        float(ratio), ws.leaf_lo, ws.leaf_hi, ws.leaf_st,
-                                        ws.nleaf, ws.next_lo, ws.next_hi, *ws.scratch(n))
+        nleaf, nsplit = _numba.call(_compact_split, n, flo, fhi, st, kdim, float(ratio),
+                                    ws.leaf_lo, ws.leaf_hi, ws.leaf_st, ws.nleaf,
+                                    ws.next_lo, ws.next_hi, idx, sidx)
         ws.nleaf += nleaf
         flo, fhi = ws.swap(2 * nsplit)
     lower, upper, status = ws.leaves()
+    _Buffers.give(ws)
     return SetPaving([str(v) for v in variables], lower, upper, status, ev,
                      not (status == PENDING).any(), n_eval, spec)
 
@@ -182,15 +194,36 @@ _FUNCTIONS = {}
 
 
 def _function(exprs, variables):
-    """The generated kernel of (exprs, variables), built once per process (sympy printing
-    costs more than paving a small set)."""
+    """The generated kernels of (exprs, variables), built once per process (sympy printing
+    costs more than paving a small set): ``(natural, mean_value)``.
+
+    The mean-value form is used only where a variable occurs twice (elsewhere the natural
+    form is already the exact range), and only on the boxes the natural form left open
+    inside the domain: the first kernel (natural form) marks them, the second (natural form
+    intersected with the mean-value form) runs on their indices. The statuses are those of
+    the combined form on every box; the second kernel costs about four natural ones, and
+    about half of the boxes need it. ``mean_value`` is None when no expression needs it."""
     key = (tuple(exprs), tuple(variables))     # sympy hashes and compares structurally
     if key not in _FUNCTIONS:
-        # the mean-value form only where a variable occurs twice (elsewhere the natural
-        # form is already the exact range)
-        _FUNCTIONS[key] = IntervalFunction(exprs, variables,
-                                           mean_value=[not single_use(e) for e in exprs])
+        mv = [not single_use(e) for e in exprs]
+        if any(mv):
+            _FUNCTIONS[key] = (PredicateKernel(exprs, variables, False, candidates=True),
+                               PredicateKernel(exprs, variables, mv, indexed=True))
+        else:
+            _FUNCTIONS[key] = (PredicateKernel(exprs, variables, False), None)
     return _FUNCTIONS[key]
+
+
+@njit
+def _candidates(st, sel):
+    """Indices of the boxes marked (bit 8) by the natural-form kernel, bit cleared."""
+    m = 0
+    for i in range(st.size):
+        c = st[i] >= 8
+        sel[m] = i
+        m += c
+        st[i] = st[i] & 7
+    return m
 
 
 class _Buffers:
@@ -198,11 +231,32 @@ class _Buffers:
     arrays cost a page fault per 4 KiB page when first written, which on this kind of
     machine is most of the cost of a classification pass."""
 
+    _pool = []
+    _POOL_BYTES = 1 << 30
+
+    @classmethod
+    def take(cls, d, k):
+        """Buffers of an earlier call (their pages are already mapped) or new ones."""
+        try:
+            ws = cls._pool.pop()
+        except IndexError:
+            return cls(d, k)
+        ws.d, ws.k, ws.nleaf = d, k, 0
+        return ws
+
+    @classmethod
+    def give(cls, ws):
+        if len(cls._pool) < 2 and ws.nbytes() <= cls._POOL_BYTES:
+            cls._pool.append(ws)
+
+    def nbytes(self):
+        return sum(a.nbytes for a in (self.cur_lo, self.cur_hi, self.next_lo, self.next_hi,
+                                      self.leaf_lo, self.leaf_hi, self.leaf_st)) + \
+            (sum(a.nbytes for a in self._scratch) if self._scratch else 0)
+
     def __init__(self, d, k):
         self.d, self.k = d, k
         self.cur_lo = self.cur_hi = self.next_lo = self.next_hi = np.empty(0)
-        self.out_lo = self.out_hi = np.empty(0)
-        self.flag = np.empty(0, np.int64)
         self.leaf_lo = self.leaf_hi = np.empty(0)
         self.leaf_st = np.empty(0, np.int8)
         self.nleaf = 0
@@ -226,21 +280,13 @@ class _Buffers:
         fhi[:] = hi
         return flo, fhi
 
-    def outputs(self, n):
-        self.out_lo = self._grow(self.out_lo, self.k * n)
-        self.out_hi = self._grow(self.out_hi, self.k * n)
-        self.flag = self._grow(self.flag, n)
-        return (self.out_lo[:self.k * n].reshape(self.k, n),
-                self.out_hi[:self.k * n].reshape(self.k, n), self.flag[:n])
-
     def scratch(self, n):
         """Work arrays of _classify_split for n boxes (reused)."""
         if self._scratch is None or self._scratch[0].size < n + 1:
             m = max(n + 1, 2 * (0 if self._scratch is None else self._scratch[0].size))
-            self._scratch = (np.empty(m, np.bool_), np.empty(m, np.bool_), np.empty(m),
-                             np.empty(m, np.int64), np.empty(m, np.int8),
+            self._scratch = (np.empty(m, np.int8), np.empty(m, np.int8),
                              np.empty(m, np.int64), np.empty(m, np.int64))
-        return self._scratch
+        return tuple(a[:n] if j < 2 else a for j, a in enumerate(self._scratch))
 
     def reserve(self, n):
         """Room for n more leaves and 2 n children."""
@@ -272,67 +318,53 @@ class _Buffers:
                 self.leaf_hi[:d * m].reshape(m, d).copy(), self.leaf_st[:m].copy())
 
 
-@njit
-def _classify_split(flo, fhi, olo, ohi, flag, ylo, yhi, eps, ratio, leaf_lo, leaf_hi, leaf_st,
-                    m0, next_lo, next_hi, ins, outs, best, kdim, st, idx, sidx):
-    """One pass over an evaluated frontier (d, n): appends the leaves (boxes proved inside or
-    outside, undecided boxes no wider than eps) to the flat row-major leaf arrays from leaf
-    ``m0`` on, and writes the next frontier (the other boxes, bisected: all first halves,
-    then all second halves) into the flat arrays next_lo/next_hi as a (d, 2 * nsplit)
-    array. Returns (number of leaves, nsplit). Written as separate simple loops without
-    branches on the data, which LLVM vectorizes."""
+@kernel
+def _compact_split(flo, fhi, st, kdim, ratio, leaf_lo, leaf_hi, leaf_st, m0, next_lo,
+                   next_hi, idx, sidx):
+    """After the predicate kernel (status ``st`` and bisection side ``kdim`` per box of the
+    frontier flo/fhi, (d, n)): appends the leaves (every status but 4 = bisect) to the flat
+    row-major leaf arrays from leaf ``m0`` on, and writes the next frontier (the other
+    boxes, bisected at ``ratio``: all first halves, then all second halves) into the flat
+    arrays next_lo/next_hi as a (d, 2 * nsplit) array. Returns (number of leaves, nsplit).
+    The index compaction is sequential, the copies run in parallel."""
     d, n = flo.shape
-    k = ylo.size
-    for i in range(n):
-        ins[i] = flag[i] == 0
-        outs[i] = flag[i] == 2
-        best[i] = -1.0
-        kdim[i] = 0
-    for r in range(k):
-        a = ylo[r]
-        b = yhi[r]
-        for i in range(n):
-            lo = olo[r, i]
-            hi = ohi[r, i]
-            ins[i] &= (lo >= a) & (hi <= b)
-            outs[i] |= (hi < a) | (lo > b)
-    # the widest side in units of eps (the first on ties); split while it exceeds eps
-    for j in range(d):
-        e = eps[j]
-        for i in range(n):
-            w = (fhi[j, i] - flo[j, i]) / e
-            gt = w > best[i]
-            kdim[i] = j if gt else kdim[i]
-            best[i] = w if gt else best[i]
     a = 0
     c = 0
     for i in range(n):
-        s = np.int8(UNDECIDED)
-        s = np.int8(_SPLIT) if best[i] > 1.0 else s
-        s = np.int8(INSIDE) if ins[i] else s
-        s = np.int8(OUTSIDE) if outs[i] else s
-        st[i] = s
-        sp = s == _SPLIT
+        sp = st[i] == _SPLIT
         idx[a] = i
         sidx[c] = i
         a += 1 - sp
         c += sp
-    for t in range(a):
+    for t in prange(a):
         i = idx[t]
         leaf_st[m0 + t] = st[i]
         for j in range(d):
             leaf_lo[(m0 + t) * d + j] = flo[j, i]
             leaf_hi[(m0 + t) * d + j] = fhi[j, i]
     w2 = 2 * c
-    for j in range(d):
-        for t in range(c):
-            i = sidx[t]
+    for t in prange(c):
+        i = sidx[t]
+        kk = kdim[i]
+        for j in range(d):
             x0 = flo[j, i]
             x1 = fhi[j, i]
             mid = x0 + ratio * (x1 - x0)
-            here = kdim[i] == j
+            here = kk == j
             next_lo[j * w2 + t] = x0
             next_hi[j * w2 + t] = mid if here else x1
             next_lo[j * w2 + c + t] = mid if here else x0
             next_hi[j * w2 + c + t] = x1
     return a, c
+
+
+@njit
+def _status_volumes(lower, upper, status):
+    vol = np.zeros(4)
+    n, d = lower.shape
+    for i in range(n):
+        v = 1.0
+        for j in range(d):
+            v *= upper[i, j] - lower[i, j]
+        vol[status[i]] += v
+    return vol
