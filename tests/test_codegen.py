@@ -325,3 +325,37 @@ def test_reverse_mode_gradient_gives_a_sound_first_order_tight_mean_value_form()
     assert np.all(np.median(ratios, axis=0) <= 1.005), np.median(ratios, axis=0)
     assert np.all(b - a <= dn_ - cn)
     assert np.all(np.mean(b - a, axis=1) < 0.9 * np.mean(dn_ - cn, axis=1))
+
+
+@pytest.mark.skipif(sys.platform != "linux" or os.uname().machine != "x86_64",
+                    reason="fesetround constants of glibc on x86-64")
+def test_enclosures_stay_sound_under_every_rounding_mode():
+    """Some interval libraries switch the process to upward rounding (``import codac`` does:
+    fegetround() is 0x800 afterwards). The kernels widen every bound by at least two ulps,
+    which covers the one-ulp error of a directed rounding too: enclosures checked against
+    mpmath with the main thread in each IEEE mode (kernels run on it: one numba thread)."""
+    import ctypes
+    import numba
+    libc = ctypes.CDLL(None)
+    m, V, lo, hi, exprs = _setup("orthoglide")
+    mv = IntervalFunction(exprs, V, mean_value=True)
+    rng = np.random.default_rng(17)
+    prev = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        for mode in (0x400, 0x800, 0xC00):           # down, up, toward zero
+            blo, bhi = _random_boxes(rng, lo, hi, 200, 1e-6)
+            blo[:, 100:] = bhi[:, 100:]          # and points: enclosures a few ulps wide
+            assert libc.fesetround(mode) == 0
+            try:
+                assert libc.fegetround() == mode
+                a, b, fl = mv(blo, bhi)
+            finally:
+                libc.fesetround(0)
+            assert not _check_enclosures(exprs, V, blo, bhi, a, b, rng, npts=3), hex(mode)
+            # thin boxes and points, where a rounding error not covered by the widening
+            # would show; and the mode does not widen the enclosures
+            c, d, _ = mv(blo, bhi)
+            assert np.all(np.isfinite(a)) and np.all(b - a <= 1.001 * (d - c) + 1e-12)
+    finally:
+        numba.set_num_threads(prev)
