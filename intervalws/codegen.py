@@ -603,18 +603,24 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel", predicate
         src += "\n".join(ind + line for line in body) + "\n"
         return src
     first, second, nrow, nflag = split
-    ind3 = " " * 12
+    ind3 = " " * 16
     src += "    n = sel.size\n" if indexed else "    n = lo.shape[1]\n"
-    src += f"    for blk in prange((n + {_BLOCK - 1}) // {_BLOCK}):\n"
-    src += f"        i0 = blk * {_BLOCK}\n"
-    src += f"        i1 = min(n, i0 + {_BLOCK})\n"
+    # chunks of blocks (at most _CHUNKS), each with its own buffers: one allocation per
+    # chunk, not per block (a buffer above malloc's mmap threshold costs a system call
+    # and fresh pages each time it is allocated)
+    src += f"    nblk = (n + {_BLOCK - 1}) // {_BLOCK}\n"
+    src += f"    nch = min(nblk, {_CHUNKS})\n"
+    src += "    for ch in prange(nch):\n"
     src += f"        T = np.empty(({nrow}, {_BLOCK}))\n"
     src += f"        TF = np.empty(({max(nflag, 1)}, {_BLOCK}), np.int64)\n"
+    src += "        for blk in range(ch * nblk // nch, (ch + 1) * nblk // nch):\n"
+    src += f"            i0 = blk * {_BLOCK}\n"
+    src += f"            i1 = min(n, i0 + {_BLOCK})\n"
     # unsigned indices: numba then emits no negative-index wraparound, whose selects keep
     # LLVM from bounding the accesses (the loop would not vectorize)
-    src += "        u0 = np.uint64(i0)\n"
+    src += "            u0 = np.uint64(i0)\n"
     for part in (first, second):
-        src += "        for j in range(np.uint64(i1 - i0)):\n"
+        src += "            for j in range(np.uint64(i1 - i0)):\n"
         src += f"{ind3}i = sel[u0 + j]\n" if indexed else f"{ind3}i = u0 + j\n"
         src += "\n".join(ind3 + line for line in part) + "\n"
     return src
@@ -626,6 +632,7 @@ def interval_source(exprs, variables, mean_value=True, name="ikernel", predicate
 # what their arguments need) into a small buffer, a second loop, free of calls, does all the
 # rest and vectorizes. Same operations, same results, bit for bit.
 _BLOCK = 512
+_CHUNKS = 64
 _LIBM = ("sincos_raw(", "i_sincos(", "i_sin(", "i_cos(", "i_exp(", "i_log(")
 _DEF = re.compile(r"^(\w+(?:, \w+)*) = (.*)$")
 _NAME = re.compile(r"[A-Za-z_]\w*")
