@@ -207,3 +207,16 @@ def test_bad_arguments(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         iw.pave_set(**args)
+
+
+def test_same_paving_whatever_the_thread_count(ortho):
+    import numba
+    V, exprs, box, y_, p = ortho
+    prev = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        q = iw.pave_set(exprs, V, box, y_, eps=0.1)
+    finally:
+        numba.set_num_threads(prev)
+    for a in ("lower", "upper", "status"):
+        assert np.array_equal(getattr(p, a), getattr(q, a)), a
