@@ -739,7 +739,26 @@ def _columns(lo, n):
     return a
 
 
-class IntervalFunction:
+class _Generated:
+    """A generated kernel: the expressions, their variables, the source, and the compiled
+    function (``fn``), loaded from the on-disk cache on first use."""
+
+    _name = None
+
+    def _setup(self, exprs, variables, source):
+        self.exprs = [sympy.sympify(e) for e in exprs]
+        self.variables = list(variables)
+        self.source = source(self.exprs, self.variables)
+        self._fn = None
+
+    @property
+    def fn(self):
+        if self._fn is None:
+            self._fn = _load(self.source, self._name)
+        return self._fn
+
+
+class IntervalFunction(_Generated):
     """Certified enclosure of a list of expressions over boxes.
 
     Call with ``lo, hi`` of shape ``(nvars, N)``; returns ``(out_lo, out_hi, flag)`` with
@@ -755,18 +774,11 @@ class IntervalFunction:
     True
     """
 
-    def __init__(self, exprs, variables, mean_value=True):
-        self.exprs = [sympy.sympify(e) for e in exprs]
-        self.variables = list(variables)
-        self.mean_value = mean_value
-        self.source = interval_source(self.exprs, self.variables, mean_value)
-        self._fn = None
+    _name = "ikernel"
 
-    @property
-    def fn(self):
-        if self._fn is None:
-            self._fn = _load(self.source, "ikernel")
-        return self._fn
+    def __init__(self, exprs, variables, mean_value=True):
+        self.mean_value = mean_value
+        self._setup(exprs, variables, lambda e, v: interval_source(e, v, mean_value))
 
     def __call__(self, lo, hi, out=None):
         """``out``: optional ``(out_lo, out_hi, flag)`` to write into (C-contiguous float64
@@ -793,38 +805,25 @@ class IntervalFunction:
         return out_lo, out_hi, flag
 
 
-class PredicateKernel:
+class PredicateKernel(_Generated):
     """Set-inversion kernel of ``exprs`` (see ``interval_source(..., predicate=True)``):
     ``fn(lo, hi, ylo, yhi, eps, st, kdim)`` writes a status and a bisection side per box."""
 
+    _name = "pkernel"
+
     def __init__(self, exprs, variables, mean_value=True, indexed=False, candidates=False):
-        self.exprs = [sympy.sympify(e) for e in exprs]
-        self.variables = list(variables)
-        self.source = interval_source(self.exprs, self.variables, mean_value, name="pkernel",
-                                      predicate=True, indexed=indexed, candidates=candidates)
-        self._fn = None
-
-    @property
-    def fn(self):
-        if self._fn is None:
-            self._fn = _load(self.source, "pkernel")
-        return self._fn
+        self._setup(exprs, variables, lambda e, v: interval_source(
+            e, v, mean_value, name="pkernel", predicate=True, indexed=indexed,
+            candidates=candidates))
 
 
-class FloatFunction:
+class FloatFunction(_Generated):
     """Plain float evaluation of a list of expressions at points ``x`` of shape (nvars, N)."""
 
-    def __init__(self, exprs, variables):
-        self.exprs = [sympy.sympify(e) for e in exprs]
-        self.variables = list(variables)
-        self.source = float_source(self.exprs, self.variables)
-        self._fn = None
+    _name = "fkernel"
 
-    @property
-    def fn(self):
-        if self._fn is None:
-            self._fn = _load(self.source, "fkernel")
-        return self._fn
+    def __init__(self, exprs, variables):
+        self._setup(exprs, variables, float_source)
 
     def __call__(self, x):
         x = _columns(x, len(self.variables))
