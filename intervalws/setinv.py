@@ -1,9 +1,11 @@
 """Certified set inversion: pave ``{X in box : f(X) in Y}`` for any sympy expressions.
 
 This is the job of Codac's ``sivia`` (and of ALIAS / IBEX set inversion), done with the
-generated kernels of :mod:`intervalws.codegen`: a whole frontier of boxes per kernel call
-(parallel over the cores), then one compiled pass that classifies the boxes and writes the
-next frontier. Use it for constraints that are not a robot model's joint limits: a det A
+generated kernels of :mod:`intervalws.codegen`, a whole frontier of boxes per call (parallel
+over the cores): a natural-form predicate kernel gives each box its status, a second kernel
+(natural form intersected with the mean-value form) re-examines the boxes the first left
+open inside the domain, and one compiled pass stores the leaves and writes the next
+frontier. Use it for constraints that are not a robot model's joint limits: a det A
 sign on one working mode, a distance to an obstacle, a bound on a transmission index.
 
 What each status proves (``f`` evaluated with outward rounding, natural form intersected with
@@ -135,6 +137,8 @@ def pave_set(exprs, variables, box, y, eps, *, ratio=0.49, max_boxes=None, resum
     d = len(variables)
     if d == 0 or not exprs:
         raise ValueError("pave_set needs at least one variable and one expression")
+    if d > 127:
+        raise ValueError(f"pave_set paves at most 127 variables, got {d}")
     b = _pairs("box", box, d, allow_inf=False)
     yy = _pairs("y", y, len(exprs), allow_inf=True)
     ev = np.broadcast_to(np.asarray(eps, dtype=float), (d,)).copy() \
