@@ -20,7 +20,8 @@
     numpy (meshgrid, compiled evaluation, comparisons). The compiled evaluation alone, on
     prebuilt points, is printed too: it is the floor of any sampling code. Set (a) is also
     run at eps / 2 (without Codac), where the grid has 8x the points and the paver about 4x
-    the boxes (the undecided boxes cover a surface).
+    the boxes (the undecided boxes cover a surface); Codac runs there too unless
+    ``--no-codac-half``.
 (d) ``intervalws.map_workspace("orthoglide", eps)``: the full certified IKP solution-count map
     (all 8 working modes, Krawczyk) at eps 0.2 and 0.1, against the published CAD time of
     source 001 for the Orthoglide (37.8 s, parallel singularity plot).
@@ -294,6 +295,8 @@ def main(argv=None):
     ap.add_argument("--eps-3rpr", type=float, default=None, help="3-RPR eps (default 0.1)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-map", action="store_true", help="skip (d)")
+    ap.add_argument("--no-codac-half", action="store_true",
+                    help="skip Codac on set (a) at eps / 2 (about 90 s)")
     ap.add_argument("--split-ratio", type=float, default=0.49,
                     help="where intervalws' predicate paver bisects the widest side "
                          "(default 0.49, Codac's: both pave the same boxes)")
@@ -308,8 +311,10 @@ def main(argv=None):
     recs = [compare_set("(a) Orthoglide (+,+,+) det A >= 0", orthoglide_set(), eps,
                         args.repeat, rows)]
     if not args.quick:
-        compare_set("(a) Orthoglide (+,+,+) det A >= 0", orthoglide_set(), eps / 2,
-                    args.repeat, rows)
+        rec = compare_set("(a) Orthoglide (+,+,+) det A >= 0", orthoglide_set(), eps / 2,
+                          args.repeat, rows)
+        if not args.no_codac_half:
+            recs.append(rec)
     recs.append(compare_set("(b) 3-RPR alpha = 0, rho_i in limits", rpr_set(), eps_r,
                             args.repeat, rows))
     if not args.no_map:
