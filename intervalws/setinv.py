@@ -155,8 +155,7 @@ def pave_set(exprs, variables, box, y, eps, *, ratio=0.49, max_boxes=None, resum
             yy.tobytes(), ev.tobytes(), float(ratio))
     nat, mvk = _function(exprs, variables)
     ylo, yhi = yy[:, 0].copy(), yy[:, 1].copy()
-    k = len(exprs)
-    ws = _Buffers.take(d, k)
+    ws = _Buffers.take(d)
     kern = nat.fn
     kern_mv = mvk.fn if mvk is not None else None
     n_eval = 0
@@ -239,13 +238,13 @@ class _Buffers:
     _POOL_BYTES = 1 << 30
 
     @classmethod
-    def take(cls, d, k):
+    def take(cls, d):
         """Buffers of an earlier call (their pages are already mapped) or new ones."""
         try:
             ws = cls._pool.pop()
         except IndexError:
-            return cls(d, k)
-        ws.d, ws.k, ws.nleaf = d, k, 0
+            return cls(d)
+        ws.d, ws.nleaf = d, 0
         return ws
 
     @classmethod
@@ -258,8 +257,8 @@ class _Buffers:
                                       self.leaf_lo, self.leaf_hi, self.leaf_st)) + \
             (sum(a.nbytes for a in self._scratch) if self._scratch else 0)
 
-    def __init__(self, d, k):
-        self.d, self.k = d, k
+    def __init__(self, d):
+        self.d = d
         self.cur_lo = self.cur_hi = self.next_lo = self.next_hi = np.empty(0)
         self.leaf_lo = self.leaf_hi = np.empty(0)
         self.leaf_st = np.empty(0, np.int8)
