@@ -119,9 +119,7 @@ import numpy as np
 
 from .paver import SheetsRun, join_leaves, leaf_sheets, solve_boxes
 from .paving import INSIDE, OUTSIDE, PENDING, UNDECIDED, Paving, empty_sheets
-from .sheets import (_newton_roots, bisect_widest, contracted, domain_scale,
-                     group_ranges, relative_width)
-from .solve_kernels import covered_by_sheets
+from .sheets import bisect_widest, contracted, domain_scale, relative_width
 from .solve import NO_ROOT, SolveState
 
 __all__ = ["check_domain", "pave_regions", "POINT_TRIES"]
@@ -245,68 +243,6 @@ def _face_free(pb, plo, phi, vlo, vhi):
     return ok
 
 
-import os
-TUBES = os.environ.get("IW_TUBES", "1") != "0"
-TUBE_FACTORS = tuple(float(f) for f in os.environ.get("IW_TF", "4,2,1.25").split(","))
-
-
-def _covered(pb, state, nbox, ow, klo, khi):
-    cov = np.zeros(ow.size, dtype=np.bool_)
-    if state.sh_owner.size:
-        so, start, stop = group_ranges(state.sh_owner, nbox)
-        covered_by_sheets(ow, klo, khi, start, stop, state.sh_lo[:, so], state.sh_hi[:, so],
-                          cov, pb.period)
-    return cov
-
-
-def _prove_boxes(pb, plo, phi, clo, chi):
-    """Columns whose box C (of parameter box columns plo, phi) is proved regular and off
-    the faces."""
-    scale = np.maximum(pb.domain_hi - pb.domain_lo, 1e-300)
-    jlo, jhi, jfl = pb.JU(plo, phi, clo, chi)
-    y, yok = _inv_mid(jlo, jhi, pb.m)
-    r = 0.5 * (chi - clo) + 1e-12 * scale[:, None]
-    reg = pb.regular(y, jlo, jhi, np.ascontiguousarray(r)) & yok & (jfl == 0)
-    ri = np.nonzero(reg)[0]
-    if ri.size:
-        reg[ri] = _face_free(pb, plo[:, ri], phi[:, ri], clo[:, ri], chi[:, ri])
-    return reg
-
-
-def _add_proved(state, owner, lo, hi):
-    state.sh_owner = np.concatenate([state.sh_owner, owner])
-    for name, a in (("sh_lo", lo), ("sh_hi", hi), ("sh_klo", lo), ("sh_khi", hi)):
-        setattr(state, name, np.concatenate([getattr(state, name), a], axis=1))
-
-
-def _tubes(pb, plo, phi, state, nbox, owner, lo, hi, scale):
-    """Proved boxes around float roots: Newton from the open sub-boxes at the centre of
-    their parameter box, then boxes x* +- f * spread (the root's first-order motion over
-    the parameter box) proved regular and off the faces, largest first."""
-    good, xs, spread = _newton_roots(pb, plo, phi, owner, lo, hi, scale)
-    if good.size == 0:
-        return False
-    o = owner[good]
-    # roots already inside a proved box of their owner need none
-    inside = _covered(pb, state, nbox, o, xs, xs)
-    keep = np.nonzero(~inside)[0]
-    o, xs, spread = o[keep], xs[:, keep], spread[:, keep]
-    base = spread + 1e-10 * scale[:, None]
-    taken = np.zeros(o.size, bool)
-    for f in TUBE_FACTORS:
-        rest = np.nonzero(~taken)[0]
-        if rest.size == 0:
-            break
-        clo = np.maximum(xs[:, rest] - f * base[:, rest], pb.domain_lo[:, None])
-        chi = np.minimum(xs[:, rest] + f * base[:, rest], pb.domain_hi[:, None])
-        ok = _prove_boxes(pb, plo[:, o[rest]], phi[:, o[rest]], clo, chi)
-        w = np.nonzero(ok)[0]
-        if w.size:
-            taken[rest[w]] = True
-            _add_proved(state, o[rest[w]], clo[:, w], chi[:, w])
-    return bool(taken.any())
-
-
 def regularity(pb, plo, phi, state, split_rel, rounds, sign=None):
     """Prove parameter boxes regular for one block ``pb`` by exclusion over nested boxes.
 
@@ -333,7 +269,7 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None):
             state.sh_owner = so[k]
             state.sh_lo, state.sh_hi = state.sh_lo[:, k], state.sh_hi[:, k]
             state.sh_klo, state.sh_khi = state.sh_klo[:, k], state.sh_khi[:, k]
-    for rnd in range(rounds):
+    for _ in range(rounds):
         taken = state.take_pending(active)
         if taken is None:
             break
@@ -345,15 +281,7 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None):
         vlo = np.where(live, klo, ulo)
         vhi = np.where(live, khi, uhi)
         done = ~live
-        if TUBES:
-            # every root of V lies in K: resolved when K lies inside a proved sub-box
-            done |= live & _covered(pb, state, B, ow, vlo, vhi)
-            if rnd == 0:
-                cand = np.nonzero(live & ~done)[0]
-                if cand.size and _tubes(pb, plo, phi, state, B, ow[cand], vlo[:, cand],
-                                        vhi[:, cand], scale):
-                    done |= live & _covered(pb, state, B, ow, vlo, vhi)
-        li = np.nonzero(live & ~done)[0]
+        li = np.nonzero(live)[0]
         if li.size:
             jlo, jhi, jfl = pb.JU(pl[:, li], ph[:, li], vlo[:, li], vhi[:, li])
             y, yok = _inv_mid(jlo, jhi, m)
