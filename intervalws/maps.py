@@ -38,6 +38,8 @@ def _eps_vector(eps, names):
 
 
 def _check_eps(eps):
+    if isinstance(eps, (bool, np.bool_)):
+        raise InputError(f"eps must be a positive number, got {eps!r}")
     try:
         e = float(eps)
     except (TypeError, ValueError):
@@ -126,24 +128,34 @@ def dkp_problem(model, slice_=None):
 def _system(kind, model, eqs, params, unknowns, dom, subs, param_table, periodic=()):
     """The (cached) System of a problem, the float box of its free parameters, the slice
     substitutions and the fixed-parameter enclosures."""
+    # compact in floats (hypothesis H1 of the regions engine; the sheet and legs engines
+    # bisect and exclude on finite boxes too), checked before any kernel is built
+    from .regions import check_domain
+    search, paved = ("joint limits", "pose box") if kind == "ikp" else \
+        ("pose box", "joint limits")
+    check_domain([str(u) for u in unknowns], dom[0], dom[1],
+                 [float(str(u) in periodic) for u in unknowns],
+                 f"search domain ({search}) of {model.name}")
+    free = [p for p in params if p not in subs]
+    box = float_bounds([param_table[str(p)] for p in free])
+    check_domain([str(p) for p in free], box[0], box[1], [0.0] * len(free),
+                 f"paved box ({paved}) of {model.name}")
     key = (kind, model.name, tuple(map(str, eqs)), tuple(map(str, dom[0])),
            tuple(map(str, dom[1])), periodic)
     if key not in _PROBLEMS:
         _PROBLEMS[key] = System(eqs, params, unknowns, dom, extras=_extras(model, {}),
                                 periodic=periodic)
-    free = [p for p in params if p not in subs]
-    box = float_bounds([param_table[str(p)] for p in free])
     return _PROBLEMS[key], box, subs, _fixed(params, subs)
 
 
-def _check_slice_in_bounds(model, subs, table):
+def _check_slice_in_bounds(model, subs, table, what="bounds"):
     from .exact import enclose, proven_zero
     for s, v in subs.items():
         lo, hi = table[str(s)]
         # proven with exact enclosures (a sympy comparison may rest on a 15-digit evalf)
         if not all(enclose(d)[0] >= 0 or proven_zero(d) for d in (v - lo, hi - v)):
-            raise InputError(f"slice {s} = {float(v)} lies outside its bounds "
-                             f"[{float(lo)}, {float(hi)}]")
+            raise InputError(f"slice {s} = {float(v):g} lies outside its bounds "
+                             f"[{float(lo):g}, {float(hi):g}] ({what} of {model.name})")
 
 
 def _restrict(names, lo, hi, box):
@@ -163,8 +175,8 @@ def _restrict(names, lo, hi, box):
             raise InputError(f"box[{k!r}] needs finite lo < hi, got {v!r}")
         i = names.index(k)
         if a < lo[i] or b > hi[i]:
-            raise InputError(f"box[{k!r}] = ({a}, {b}) leaves the model's range "
-                             f"[{lo[i]}, {hi[i]}]")
+            raise InputError(f"box[{k!r}] = ({a:g}, {b:g}) leaves the model's range "
+                             f"[{lo[i]:.10g}, {hi[i]:.10g}] of {k}")
         lo[i], hi[i] = a, b
     return lo, hi
 
@@ -276,15 +288,17 @@ def _map_run(kind, model, eps, signs, slice_, box, max_boxes, time_limit, progre
     if method is not None and method not in METHODS:
         raise InputError(f"method must be one of {list(METHODS)}, got {method!r}")
     model = as_model(model)
+    if not isinstance(eps, dict):
+        _check_eps(eps)                 # before the system is built (kernels)
     if kind == "workspace":
         pb, (lo, hi), subs, fixed = ikp_problem(model, slice_)
-        table, search = model.bounds, "joint limits"
+        table, search, what = model.bounds, "joint limits", "pose box"
     else:
         pb, (lo, hi), subs, fixed = dkp_problem(model, slice_)
-        table, search = model.joint_limits, "pose box"
+        table, search, what = model.joint_limits, "pose box", "joint limits"
     free = [str(p) for p in pb.params if p not in subs]
     eps_vec = _eps_vector(eps, free)
-    _check_slice_in_bounds(model, subs, table)
+    _check_slice_in_bounds(model, subs, table, what)
     full = hi - lo
     lo, hi = _restrict(free, lo, hi, box)
     meta = _meta(model, kind, subs, eps, search, pb.periodic_unknowns)

@@ -117,6 +117,7 @@ import time
 
 import numpy as np
 
+from .errors import InputError
 from .paver import SheetsRun, join_leaves, leaf_sheets, solve_boxes
 from .paving import INSIDE, OUTSIDE, PENDING, UNDECIDED, Paving, empty_sheets
 from .sheets import bisect_widest, contracted, domain_scale, relative_width
@@ -140,14 +141,15 @@ SIGN_ROUNDS, SIGN_SPLITS = 3, 3
 
 
 def check_domain(names, lo, hi, period, what):
-    """Refuse a search domain that is not compact (hypothesis H1)."""
+    """Refuse a search domain that is not compact (hypothesis H1): a non-finite bound or a
+    width beyond the float range (:class:`~intervalws.errors.InputError`)."""
     for n, a, b, t in zip(names, lo, hi, period):
         if t > 0:
             continue
-        if not (math.isfinite(a) and math.isfinite(b)):
-            raise ValueError(f"the {what} is not bounded in {n} ([{a}, {b}]): counting by "
-                             f"regions needs a compact search domain; give {n} finite "
-                             f"bounds, or map with method='sheets'")
+        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(float(b) - float(a))):
+            raise InputError(f"the {what} is not bounded in {n} ([{a}, {b}]): certified "
+                             f"counts need a compact search domain; give {n} finite bounds "
+                             f"whose width is a finite float")
 
 
 def _inv_mid(jlo, jhi, m):
