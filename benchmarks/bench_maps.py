@@ -22,9 +22,11 @@ vectorized; proves nothing):
                 ceil(range_i / eps) cells per coordinate (128 along the widest range).
                 Their times are printed next to the CAD times of source 001. For the legs
                 engine the script also prints the *straddling* share: the volume of the
-                uncounted boxes in which 64 random poses get different float closed-form
-                counts (those boxes meet a surface where the count changes, so no certified
-                map with these boxes can count them: a floor for the uncounted share).
+                uncounted boxes in which the float closed-form counts differ between the
+                points of a 6^d grid over the closed box (faces and corners included) and 64
+                random poses (those boxes meet a surface where the count changes, so no
+                certified map with these boxes can count them: a floor for the uncounted
+                share; 64 random poses alone miss a surface that clips a corner).
 ``3rps-OM1``, ``3rps-OM2``: ``map_joint_space`` of each operation mode, slice rho1 = 3 of
                 the joint box [0, 5]^2 at eps 5/64; baseline on the 64 x 64 cell centres:
                 vectorized float Newton from 128 random starts per cell in the leg-angle formulation
@@ -33,12 +35,14 @@ vectorized; proves nothing):
 
 Printed per map and engine: wall and CPU time (process time, all threads; the machine is
 shared, CPU time is the steadier figure), number of boxes, the uncounted share of the area or
-volume (boxes with no certified count), and the ratio map / baseline (CPU). Each map's
+volume (boxes with no certified count), the share with a certified (n+, n-) where the engine
+gives pairs (``Paving.sign_counts``), and the ratio map / baseline (CPU). Each map's
 certified counts are also compared with the baseline's counts at the grid centres that fall
 in certified boxes (the baseline's own errors: near-double roots, tolerance choices).
-Then the cost growth as eps halves, log2(t(eps/2) / t(eps)), for the regions engine on the
-3-RPR slice and on the Orthoglide, and for the legs engine on the Orthoglide (about d - 1 when the work follows the boundary, d when it
-follows the volume).
+Then the cost growth as eps halves, log2(t(eps/2) / t(eps)), per map for its default engine
+(legs on the Delta-like maps, regions elsewhere; also regions on the Orthoglide): about d - 1
+when the work follows the boundary, d when it follows the volume. The eps/2 runs of the
+expensive maps (3rpr-3d, 3rps-*) are skipped unless ``--growth-expensive``.
 
 Numba compilation is excluded (one warm-up map per model and engine). Until the regions
 engine is committed, ``method="regions"`` (or an ``iw`` without ``method=``) runs the per-box
@@ -47,7 +51,10 @@ engine; the script says so.
 Run: ``nice python benchmarks/bench_maps.py [--quick] [--only NAME ...] [--skip-sheets]``
 (``--skip-sheets`` skips the per-box engine on the expensive maps, 3rpr-3d and 3rps-*, and
 prints "skipped"; ``--engines legs regions`` runs only those engines; ``--no-growth`` skips
-the eps/2 runs; ``--baselines-only`` times the float baselines alone).
+the eps/2 runs, ``--growth-expensive`` adds them for the expensive maps; ``--time-limit S``
+stops each map after S seconds (an incomplete map is printed as such: its pending boxes
+count as uncounted); ``--save DIR`` saves each map as DIR/NAME_ENGINE.npz;
+``--baselines-only`` times the float baselines alone).
 """
 
 import argparse
@@ -233,6 +240,25 @@ def uncounted_share(p):
     return p.uncounted_volume() / float(np.prod(p.box_hi - p.box_lo))
 
 
+def pairs_share(p):
+    """Share of the paved box with a certified (n+, n-) (``Paving.sign_counts``), or None
+    when the engine gives no pairs."""
+    sc = getattr(p, "sign_counts", None)
+    if sc is None or not p.meta.get("sign_counts_of"):
+        return None
+    ok = np.all(np.asarray(sc) >= 0, axis=1)
+    return float(p.box_volumes()[ok].sum()) / float(np.prod(p.box_hi - p.box_lo))
+
+
+def describe(p):
+    """Boxes, completeness and the (n+, n-) share of a map, for the result line."""
+    out = f"{len(p):,} boxes"
+    if not p.complete:
+        out += f" ({p.run_status}: INCOMPLETE)"
+    ps = pairs_share(p)
+    return out, "" if ps is None else f", (n+, n-) on {ps:.2%}"
+
+
 def agreement(p, centres, counts):
     """(centres in certified boxes, how many of them the baseline counts differently)."""
     loc = p.locate(centres)
@@ -241,19 +267,24 @@ def agreement(p, centres, counts):
     return int(ok.sum()), int((c[ok] != counts[ok]).sum())
 
 
-def straddling_share(p, name, samples=64, seed=0):
-    """Share of the pose box in uncounted boxes where ``samples`` random poses get different
-    float closed-form counts (such a box meets a count-change surface: no certified map
-    made of it can count it). Float sampling: a measurement, not a proof."""
+def straddling_share(p, name, samples=64, seed=0, grid=6):
+    """Share of the pose box in uncounted boxes where the float closed-form counts differ
+    between the points of a ``grid``^d lattice over the closed box (faces and corners
+    included) and ``samples`` random poses (such a box meets a count-change surface: no
+    certified map made of it can count it). Float sampling: a measurement, not a proof."""
     idx = np.nonzero(p.count < 0)[0]
     rng = np.random.default_rng(seed)
     hit = 0.0
     vol = p.box_volumes()
-    for a in range(0, idx.size, 20000):
-        b = idx[a:a + 20000]
-        u = rng.random((b.size, samples, p.lower.shape[1]))
+    d = p.lower.shape[1]
+    g = np.linspace(0.0, 1.0, grid)
+    unit = np.stack(np.meshgrid(*[g] * d, indexing="ij"), -1).reshape(-1, d)
+    for a in range(0, idx.size, 5000):
+        b = idx[a:a + 5000]
+        u = np.concatenate([np.broadcast_to(unit, (b.size,) + unit.shape),
+                            rng.random((b.size, samples, d))], axis=1)
         pts = p.lower[b][:, None] + u * (p.upper[b] - p.lower[b])[:, None]
-        c = delta_ikp_count_float(name, pts.reshape(-1, pts.shape[2])).reshape(b.size, samples)
+        c = delta_ikp_count_float(name, pts.reshape(-1, d)).reshape(b.size, -1)
         hit += vol[b][np.any(c != c[:, :1], axis=1)].sum()
     return hit / float(np.prod(p.box_hi - p.box_lo))
 
@@ -271,7 +302,8 @@ def line(label, wall, cpu, boxes="", unc="", ratio=""):
           flush=True)
 
 
-def bench_one(name, quick, skip_sheets, baselines_only=False, engines=None):
+def bench_one(name, quick, skip_sheets, baselines_only=False, engines=None, time_limit=None,
+              save=None):
     s = spec(name, quick)
     m = model_of(s)
     eps = s["kw"]["eps"]
@@ -297,12 +329,16 @@ def bench_one(name, quick, skip_sheets, baselines_only=False, engines=None):
         if meth == "sheets" and sheets_skipped:
             print(f"  {'sheets':<22} skipped (--skip-sheets)", flush=True)
             continue
-        p, w, c = timed(run_map, s["kind"], m, meth, **s["kw"])
+        p, w, c = timed(run_map, s["kind"], m, meth, time_limit=time_limit, **s["kw"])
         out[meth] = (w, c, p)
+        if save:
+            os.makedirs(save, exist_ok=True)
+            p.save(os.path.join(save, f"{name}_{meth}.npz"))
         n_ok, n_diff = agreement(p, centres, counts)
-        line(meth, w, c, f"{len(p):,} boxes", f"{uncounted_share(p):.2%} unc",
+        boxes, pairs = describe(p)
+        line(meth, w, c, boxes, f"{uncounted_share(p):.2%} unc",
              f"map/baseline {c / bc:8.1f}x cpu ({w / bw:.1f}x wall); baseline differs at "
-             f"{n_diff} of {n_ok:,} certified centres")
+             f"{n_diff} of {n_ok:,} certified centres{pairs}")
         if name in CAD_S:
             print(f"  {'':<22} CAD (source 001): {CAD_S[name]:.1f} s -> {meth} / CAD "
                   f"{w / CAD_S[name]:.3g} (wall)", flush=True)
@@ -312,17 +348,25 @@ def bench_one(name, quick, skip_sheets, baselines_only=False, engines=None):
     return s, out
 
 
-def growth(name, quick, first, method="regions"):
+def default_engine(name):
+    return "legs" if name in DELTAS else "regions"
+
+
+def growth(name, quick, first, method="regions", time_limit=None):
     """log2(t(eps/2) / t(eps)) of one engine (CPU and wall)."""
     s = spec(name, quick)
     m = model_of(s)
-    kw = dict(s["kw"])
+    kw = dict(s["kw"], time_limit=time_limit)
     if first is None:
         _, w1, c1 = timed(run_map, s["kind"], m, method, **kw)
     else:
         w1, c1 = first
     kw["eps"] = kw["eps"] / 2
     p, w2, c2 = timed(run_map, s["kind"], m, method, **kw)
+    if not p.complete:
+        print(f"  {name + ' ' + method:<20} eps/2 stopped by the time limit ({len(p):,} "
+              f"boxes): no exponent", flush=True)
+        return
     print(f"  {name + ' ' + method:<20} eps {s['kw']['eps']:.5g}: cpu {c1:8.2f} s, eps/2: cpu {c2:8.2f} s "
           f"({len(p):,} boxes, {uncounted_share(p):.2%} unc) -> exponent "
           f"{math.log2(c2 / c1):.2f} cpu, {math.log2(w2 / w1):.2f} wall", flush=True)
@@ -338,6 +382,11 @@ def main(argv=None):
     ap.add_argument("--engines", nargs="+", choices=DELTA_METHODS,
                     help="run only these engines (default: all)")
     ap.add_argument("--no-growth", action="store_true", help="skip the eps/2 runs")
+    ap.add_argument("--growth-expensive", action="store_true",
+                    help="also the eps/2 runs of the expensive maps (3rpr-3d, 3rps-*)")
+    ap.add_argument("--time-limit", type=float, default=None, metavar="S",
+                    help="stop each map after S seconds (printed as INCOMPLETE)")
+    ap.add_argument("--save", metavar="DIR", help="save each map as DIR/NAME_ENGINE.npz")
     ap.add_argument("--baselines-only", action="store_true",
                     help="time the float baselines only (no maps, no growth)")
     a = ap.parse_args(argv)
@@ -350,15 +399,26 @@ def main(argv=None):
     print("columns: wall, cpu (process time), boxes, uncounted share, ratio map/baseline")
     results = {}
     for name in names:
-        results[name] = bench_one(name, a.quick, a.skip_sheets, a.baselines_only, a.engines)
+        results[name] = bench_one(name, a.quick, a.skip_sheets, a.baselines_only, a.engines,
+                                  a.time_limit, a.save)
     if a.baselines_only:
         return
-    if not a.no_growth and {"3rpr-slice", "orthoglide"} & set(names):
-        print("\ncost growth as eps halves:", flush=True)
-        for name in [n for n in ("3rpr-slice", "orthoglide") if n in names]:
-            for meth in ("regions", "legs") if name == "orthoglide" else ("regions",):
-                if a.engines is None or meth in a.engines:
-                    growth(name, a.quick, results[name][1][meth][:2], meth)
+    if not a.no_growth:
+        print("\ncost growth as eps halves (exponent log2 t(eps/2) / t(eps)):", flush=True)
+        for name in names:
+            meths = [default_engine(name)] + (["regions"] if name == "orthoglide" else [])
+            for meth in meths:
+                done = results[name][1].get(meth)
+                if done is None:
+                    continue
+                if name in EXPENSIVE and not a.growth_expensive:
+                    print(f"  {name + ' ' + meth:<20} skipped (expensive: --growth-expensive)",
+                          flush=True)
+                elif not done[2].complete:
+                    print(f"  {name + ' ' + meth:<20} skipped (the eps map is incomplete)",
+                          flush=True)
+                else:
+                    growth(name, a.quick, done[:2], meth, a.time_limit)
     dl = [n for n in DELTAS if n in results]
     if dl:
         print("\nDelta-like family against the CAD times of source 001 (wall):")
