@@ -37,6 +37,9 @@ def add_design_command(sub, common=None):
                    metavar="NAME=VALUE", help="a fixed joint (repeat)")
     d.add_argument("--quantity", default="cusps", help="cusps (default)")
     d.add_argument("--eps", type=float, default=0.05, help="minimum design box width")
+    d.add_argument("--method", default="regions", choices=("regions", "sheets"),
+                   help="regions (default: counts per component free of the "
+                        "characteristic set) or sheets (per-box Krawczyk sheets)")
     d.add_argument("--processes", type=int, default=None, help="local worker processes")
     d.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask scheduler address, e.g. tcp://host:8786")
@@ -62,7 +65,8 @@ def summary(p):
                                                                     p.box_hi)},
                 slice=p.meta.get("slice"), eps=p.meta.get("eps_requested"),
                 boxes=int(len(p)), tasks=p.meta.get("tasks"), grid=p.meta.get("grid"),
-                executor=p.meta.get("executor"), complete=bool(p.complete),
+                executor=p.meta.get("executor"), method=p.meta.get("method"),
+                complete=bool(p.complete),
                 area=area, certified_share=float(vol[p.count >= 0].sum() / area),
                 area_by_count=counts, undecided_area=float(vol[p.count < 0].sum()),
                 elapsed_s=p.meta.get("elapsed_s"),
@@ -106,7 +110,7 @@ def run_design(args, out):
         grid = grid[0] if len(grid) == 1 else grid
     p = design_map(args.model, design, slice=sl, quantity=args.quantity, eps=args.eps,
                    client=args.scheduler, processes=args.processes,
-                   time_limit=args.design_time_limit, grid=grid,
+                   time_limit=args.design_time_limit, grid=grid, method=args.method,
                    progress=bool(args.design_out) and not args.design_json)
     s = summary(p)
     if args.design_out:

@@ -1,11 +1,17 @@
 """Certified maps of a robot's DESIGN space (issue 14): ``design_map``.
 
 For a quantity of a design (its number of cusp points on a joint slice), the design
-parameters become the interval PARAMETERS of a square system whose solutions are counted,
-for every design of a box at once, by the sheet engine (:func:`intervalws.paver.pave` with
-per-box Krawczyk sheets): a design box gets a certified count when Krawczyk proves, for every
-design in the box, exactly one solution in each of its sheets, and the rest of the search
-domain is excluded. Otherwise the box is split, down to ``eps``, and left undecided (-1).
+parameters become the interval PARAMETERS of a square system ``G(d, U) = 0`` whose solutions
+are counted for every design ``d`` of a box at once. Two engines (``method=``):
+
+* ``"regions"`` (default, :func:`intervalws.regions.pave_regions`): a design box is proved
+  free of the system's characteristic set, and the count is read once per connected
+  component of such boxes (the argument below);
+* ``"sheets"`` (:func:`intervalws.paver.pave`, kept for comparison): a design box gets a
+  count when Krawczyk proves, for every design in the box, exactly one solution in each of
+  its sheets and the rest of the search domain is excluded.
+
+Boxes neither engine decides are split, down to ``eps``, and left undecided (-1).
 
 Quantity ``"cusps"``
 --------------------
@@ -15,12 +21,44 @@ eliminated), generated with sympy from the model's SYMBOLIC equations, the desig
 left as symbols, the slice joints substituted (a joint named in ``design``, e.g. ``rho1``, is
 a design coordinate instead: a parameter of the system). Unknowns: the free joints and the
 pose + passive unknowns; the eliminated unknowns enter through the original equations, so the
-sheet engine eliminates them again and checks their bounds (guards): only configurations
-inside the model's pose box and joint limits are counted. When the reduced DKP has one
-unknown (the RPR-2PRR: everything but phi is eliminated) ``adj J = [1]`` and the roots of the
-square system are exactly the cusps, so the certified count is the number of cusps. A reduced
-DKP with more unknowns would also count the spurious roots where the adjugate column
-vanishes; it is refused (``NotImplementedError``) rather than mis-counted.
+engines eliminate them again and check their bounds (guards): only configurations inside the
+model's pose box and joint limits are counted. When the reduced DKP has one unknown (the
+RPR-2PRR: everything but phi is eliminated) ``adj J = [1]`` and the roots of the square system
+are exactly the cusps, so the certified count is the number of cusps: the roots (free joints,
+pose) of the system, each cusp point of the joint plane counted with its pose. A reduced DKP
+with more unknowns would also count the spurious roots where the adjugate column vanishes; it
+is refused (``NotImplementedError``) rather than mis-counted.
+
+Why a regions count holds for every design of its component
+------------------------------------------------------------
+(:mod:`intervalws.regions` has the general argument.) For ``rpr2prr_design`` at a slice
+``rho1 = r`` (or with ``rho1`` a design coordinate) the system's unknowns reduce to
+``U = (alpha2, alpha3, phi)``; ``x = L2 cos alpha3 - cos phi``, ``y = L2 sin alpha2 -
+b sin phi``, ``S2``, ``S3`` are explicit (eliminated) and checked against their bounds
+(guards). ``N(d)`` = the number of roots of ``G(d, .)`` in ``D`` = the number of cusps of
+design ``d`` whose configuration lies in the model's bounds. The hypotheses:
+
+* H1 (compact ``D``): ``alpha2``, ``alpha3``, ``phi`` are periodic over the whole circle (the
+  torus, no faces); the eliminated ``x, y, S2, S3`` have finite bounds ([-3.5, 3.5]^2,
+  [-9, 9], [-7.5, 7.5]), and their faces are the guard bounds: a sub-box is only proved
+  regular when every guard is strictly inside its bounds. (The model file derives bounds that
+  no configuration of a design with b <= 2.5, L2 <= 3, rho1 <= 3 reaches, so for the studied
+  box the guard faces hold no root; the engine checks it anyway, the derivation only matters
+  for how much is certified.)
+* H2 (``G`` C^1): polynomial in sines and cosines, smooth everywhere.
+
+The characteristic set ``Sigma`` of the design space is the set of designs with a SINGULAR
+root of the cusp system (``det dG/dU = 0`` on a root: a degenerate cusp, e.g. where two
+cusps merge, or a non-isolated family of them, as at b = 1, rho1 = 1 where every phi is a
+cusp with alpha3 = +-pi/2, alpha2 in {0, pi}) or a root on a guard face. A design box proved
+regular (every sub-box of ``D`` excluded or with a regular interval Jacobian, off the
+faces) does not meet ``Sigma``; on a connected set of such boxes ``N`` is constant (implicit
+function theorem + compactness of ``D``), and it is read at one design of the set by the
+sheet engine (Krawczyk sheets, the rest of ``D`` excluded). The components are formed per
+task (each task is one regions run in its own frame): a component is connected inside its
+task, which is all the argument needs, and the arrays do not depend on who runs the tasks.
+Designs near ``Sigma`` (the 0 / 16 transition curve, the line b = 1) stay undecided: no
+count is constant across them.
 
 ``"dkp_max"`` and ``"aspects"`` are not implemented yet (``NotImplementedError``).
 
@@ -64,11 +102,17 @@ __all__ = ["design_map", "design_system", "task_results", "QUANTITIES"]
 
 QUANTITIES = ("cusps", "dkp_max", "aspects")
 _SYSTEMS = {}           # per process: (model key, design, slice) -> (System, info)
+METHODS = ("regions", "sheets")
 # rel_scale of the paver = this x eps (per design coordinate): the joint/pose boxes of a design
 # box of width w are bisected down to about (w / (INNER_REL_SCALE eps)) x their domain (half
 # that at eps), independent of the task grid. 200: measured on rpr2prr_design (40 was not
 # enough to certify 0.05-wide boxes, finer costs time)
 INNER_REL_SCALE = 200.0
+# the same for the regions engine (its sub-boxes of the search domain). 50: measured on
+# rpr2prr_design, rho1 = 1, eps 0.05: b in [1.8, 2.3] x L2 in [0.9, 1.3] 2.0 s against 8.3 s
+# at 200, same certified share (86.5 / 87.2 %); b in [1.8, 2.3] x L2 in [1.5, 2] 100 %
+REGIONS_REL_SCALE = 50.0
+REL_SCALE = dict(regions=REGIONS_REL_SCALE, sheets=INNER_REL_SCALE)
 
 
 def _number(v, what):
@@ -210,11 +254,14 @@ def _run_task(spec):
             f.write(str(os.getpid()))
         os._exit(17)                      # test hook: this worker dies in the middle of a run
     from .paver import pave
+    from .regions import pave_regions
     t0 = time.perf_counter()
     system, _ = design_system(spec["model"], spec["names"], spec["slice"], spec["quantity"])
     lo, hi = np.array(spec["lo"]), np.array(spec["hi"])
-    p = pave(system, lo, hi, np.array(spec["eps"]), variables=spec["names"],
-             rel_scale=INNER_REL_SCALE * np.array(spec["eps"]))
+    method = spec.get("method", "regions")
+    engine = pave_regions if method == "regions" else pave
+    p = engine(system, lo, hi, np.array(spec["eps"]), variables=spec["names"],
+               rel_scale=REL_SCALE[method] * np.array(spec["eps"]))
     return dict(task=spec["task"], lower=p.lower, upper=p.upper, status=p.status,
                 count=p.count, complete=p.complete, seconds=time.perf_counter() - t0,
                 pid=os.getpid())
@@ -380,7 +427,7 @@ def _next(ac, timeout):
 
 def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, client=None,
                processes=None, time_limit=None, resume=None, progress=False, grid=None,
-               _fault_marker=None):
+               method="regions", _fault_marker=None):
     """Certified map of a quantity over a box of design parameters.
 
     Parameters
@@ -399,6 +446,9 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
     resume : an incomplete Paving returned by design_map: run only its unfinished tasks
     progress : tqdm progress bar over tasks
     grid : tasks per design coordinate (int or list); default ceil(width / (16 eps))
+    method : "regions" (default: the regions engine, counts constant on components of design
+        boxes free of the characteristic set, see above) or "sheets" (the per-box Krawczyk
+        sheet engine, kept for comparison)
 
     Returns
     -------
@@ -423,7 +473,10 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
             raise InputError("resume: this design map is complete: nothing to resume")
         model, design = st["model_file"], {k: tuple(v) for k, v in st["design"].items()}
         slice, quantity, eps, grid = st["slice"], st["quantity"], st["eps"], st["grid"]
+        method = st.get("method", "sheets")
     model = as_model(model)
+    if method not in METHODS:
+        raise InputError(f"method must be one of {list(METHODS)}, got {method!r}")
     if quantity not in QUANTITIES:
         raise InputError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
     names, lo, hi, sl = _check_design(model, design, slice)
@@ -434,7 +487,7 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
     _, info = design_system(model, names, sl, quantity)
     n, tasks = _grid(names, lo, hi, eps_v, grid)
     specs = [dict(task=i, model=model, names=names, slice=sl, quantity=quantity,
-                  eps=eps_v.tolist(), lo=a, hi=b, fault_marker=_fault_marker)
+                  eps=eps_v.tolist(), lo=a, hi=b, method=method, fault_marker=_fault_marker)
              for i, (a, b) in enumerate(tasks)]
     results = {}
     if resume is not None:
@@ -487,8 +540,8 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
         design=dict(model_file=model.file if os.path.exists(str(model.file)) else model.name,
                     design={k: [float(a), float(b)] for k, a, b in zip(names, lo, hi)},
                     slice={k: str(v) for k, v in sl.items()}, quantity=quantity,
-                    eps=eps_v.tolist(), grid=list(n)),
-        system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
+                    eps=eps_v.tolist(), grid=list(n), method=method),
+        method=method, system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
         task_seconds=task_s, executor=executor, elapsed_s=time.perf_counter() - t0)
     _TASK_RESULTS[pav] = results
     return pav

@@ -208,6 +208,7 @@ def test_dask_local_cluster_identical_and_dead_worker(serial, tmp_path):
     (dict(design={"b": (1, 2)}, quantity="volume"), "quantity must be one of"),
     (dict(design={"b": (1, 2)}, slice={"rho9": 1}), "not a joint"),
     (dict(design={"rho1": (0.2, 9)}), "joint limits"),
+    (dict(design={"b": (1, 2)}, method="cad"), "method must be one of"),
 ])
 def test_bad_input(kw, msg):
     kw.setdefault("slice", SLICE)
@@ -281,3 +282,65 @@ def test_resume_from_saved_file(tmp_path):
     q = design_map(None, resume=iw.Paving.load(str(tmp_path / "part.npz")), processes=1)
     assert q.complete
     _same(full, q)
+
+
+def _agree_at_random_designs(p, n, seed, grid=1024):
+    """``n`` random designs in the certified boxes of ``p`` (area weighted): the map's count
+    equals the oracle's number of cusps. Returns (checked, skipped as inconclusive)."""
+    cert = np.nonzero(p.count >= 0)[0]
+    assert cert.size
+    rng = np.random.default_rng(seed)
+    vol = p.box_volumes()[cert]
+    rho = {k: float(v) for k, v in (p.meta.get("slice") or {}).items()}
+    checked = skipped = 0
+    for i in rng.choice(cert, n, p=vol / vol.sum()):
+        x = dict(zip(p.variables, rng.uniform(p.lower[i], p.upper[i])))
+        x.update(rho)
+        cs = oracle_cusps(x["b"], x["L2"], x["rho1"], n=grid)
+        if cs is None:
+            skipped += 1
+            continue
+        checked += 1
+        assert len(cs) == p.count[i], (x, len(cs), p.count[i])
+    return checked, skipped
+
+
+def test_sheet_engine_kept_for_comparison():
+    box = {"b": (2.0, 2.05), "L2": (1.95, 2.0)}
+    sh = design_map(MODEL, box, slice=SLICE, eps=0.05, processes=1, method="sheets")
+    rg = design_map(MODEL, box, slice=SLICE, eps=0.05, processes=1)
+    assert sh.meta["method"] == "sheets" and rg.meta["method"] == "regions"
+    for p in (sh, rg):
+        assert p.complete and set(np.unique(p.count)) <= {-1, 0, 16}
+        if np.any(p.count >= 0):
+            _agree_at_random_designs(p, 20, 1)
+    # far from the transition the regions engine certifies the whole box (16 cusps)
+    cert = lambda p: p.box_volumes()[p.count >= 0].sum()
+    assert cert(rg) >= cert(sh) - 1e-12
+    assert np.all(rg.count == 16)
+
+
+def test_regions_window_random_designs():
+    """CI-sized: a window of the full map across the 0 / 16 transition, regions engine."""
+    p = design_map(MODEL, {"b": (1.8, 2.0), "L2": (0.9, 1.3)}, slice=SLICE, eps=0.05,
+                   processes=1)
+    area = 0.2 * 0.4
+    assert p.box_volumes()[p.count >= 0].sum() > 0.6 * area
+    checked, skipped = _agree_at_random_designs(p, 200, 7)
+    assert skipped < 5 and checked + skipped == 200
+
+
+@pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: the full design map, 5,000 designs")
+def test_slow_full_map_85_percent_and_5000_designs():
+    """Issue 14's done-when: b in [0.2, 2.5] x L2 in [0.1, 3], rho1 = 1, eps 0.05. Tasks
+    0.1 wide in b (grid 23 x 4), so that the degenerate design b = 1 is a task edge; the map
+    is saved to $INTERVALWS_DESIGN_SAVE when set (README figure, docs/make_design_figure.py)."""
+    p = design_map(MODEL, {"b": (0.2, 2.5), "L2": (0.1, 3.0)}, slice=SLICE, eps=0.05,
+                   grid=(23, 4))
+    if os.environ.get("INTERVALWS_DESIGN_SAVE"):
+        p.save(os.environ["INTERVALWS_DESIGN_SAVE"])
+    assert p.complete
+    share = p.box_volumes()[p.count >= 0].sum() / (2.3 * 2.9)
+    assert share >= 0.85, share
+    checked, skipped = _agree_at_random_designs(p, 5000, 85)
+    assert skipped < 50
