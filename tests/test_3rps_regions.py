@@ -143,3 +143,83 @@ def test_drawing(maps):
     fig = fig_script.draw({om: v[1] for om, v in maps.items()},
                {om: v[2] for om, v in maps.items()})
     assert len(fig.axes) >= 2
+
+
+# ----------------------------------------------------------------------------------------
+# (n+, n-) from the default regions engine (no per-sheet signs): Paving.sign_counts, on a
+# window of each mode; the whole slice is checked by the slow test of
+# tests/test_regions_oracle.py (INTERVALWS_SLOW=1).
+# OM1: the window around the cusp (1.6036, 3) whose wedge (8 solutions, 4 + 4) source 001's
+# assembly-mode path crosses (tests/test_3rps_path.py: P = (3, 1.9, 3)); left of the tip
+# 4 solutions (2 + 2). OM2: around rho = (3, 3, 3), 4 + 4 and 2 + 2.
+# ----------------------------------------------------------------------------------------
+
+PAIR_WINDOWS = {"OM1": ({"rho2": (1.45, 2.05), "rho3": (2.7, 3.3)}, 0.05),
+                "OM2": ({"rho2": (2.6, 3.4), "rho3": (2.6, 3.4)}, 0.05)}
+PAIR_POINTS = 20
+
+
+@pytest.fixture(scope="module")
+def region_maps():
+    full = iw.load_model("3rps")
+    out = {}
+    for om, (box, eps) in PAIR_WINDOWS.items():
+        sub = full.operation_mode(om)
+        out[om] = (sub, iw.map_joint_space(sub, eps=eps, slice=SLICE, box=box))
+    return out
+
+
+def _oracle_pairs(sub, om, rho):
+    pos = neg = 0
+    for s in rps3_dkp_mode(rho, om):
+        x = np.array([dict(px=s["P"][0], py=s["P"][1], pz=s["P"][2], q1=s["q"][0],
+                           q2=s["q"][1], q3=s["q"][2], q4=s["q"][3])[str(n)]
+                      for n in sub.pose])
+        d = _det_A_sign(sub, x, rho)
+        assert abs(d) > 1e-12, (om, rho, d)
+        pos += d > 0
+        neg += d < 0
+    return pos, neg
+
+
+def rps3_dkp_mode(rho, om):
+    from oracle_3rps import rps3_dkp
+    return [s for s in rps3_dkp(rho) if s["mode"] == om]
+
+
+def test_regions_engine_certifies_sign_pairs(region_maps):
+    for om, (sub, js) in region_maps.items():
+        assert js.complete and js.meta["method"] == "regions", om
+        assert js.meta["sign_counts_of"] == "detA"
+        sc = np.asarray(js.sign_counts)
+        ok = np.all(sc >= 0, axis=1)
+        vol = js.box_volumes()
+        # (n+, n-) wherever the count is certified, on most of the window
+        assert np.array_equal(ok, js.count >= 0), om
+        assert vol[ok].sum() > 0.85 * vol.sum(), (om, vol[ok].sum() / vol.sum())
+        assert np.all(sc[ok].sum(axis=1) == js.count[ok])
+        assert {(4, 4), (2, 2)} <= set(map(tuple, sc[ok].tolist())), om
+        # the basic regions read the same pairs
+        br = iw.basic_regions(js)
+        assert np.array_equal(np.asarray(br.pairs)[ok], sc[ok])
+    # source 001's path point P = (3, 1.9, 3) lies in a certified 4 + 4 box of OM1
+    js = region_maps["OM1"][1]
+    b = js.locate(np.array([[1.9, 3.0]]))[0]
+    assert b >= 0 and tuple(js.sign_counts[b]) == (4, 4)
+
+
+def test_sign_pairs_match_independent_dkp(region_maps):
+    """Random joint points in boxes with a certified (n+, n-): the numbers of the mode's
+    solutions of the independent leg-angle solver with det A > 0 and < 0 (mpmath, 40
+    digits, from the mode's own A) are the certified pair."""
+    rng = np.random.default_rng(12)
+    checked = 0
+    for om, (sub, js) in region_maps.items():
+        sc = np.asarray(js.sign_counts)
+        ok = np.nonzero(np.all(sc >= 0, axis=1) & (js.count > 0))[0]
+        for b in rng.choice(ok, size=PAIR_POINTS, replace=False):
+            r2, r3 = rng.uniform(js.lower[b], js.upper[b])
+            ref = _oracle_pairs(sub, om, (3.0, r2, r3))
+            assert ref == tuple(sc[b]), (om, (r2, r3), ref, sc[b])
+            checked += 1
+    assert checked == 2 * PAIR_POINTS
