@@ -2,8 +2,9 @@
 the joint-space slice rho1 = 3 (the slice drawn in seed 001, slide 37 "Direct kinematics: up
 to 16 real solutions, slice of jointspace for rho1 = 3").
 
-Regions (docs/make_3rps_figure.py, which draws docs/img/3rps_basic_regions.png from the same
-maps): around rho = (3, 3, 3), where each mode reaches its 8 solutions (16 in all). OM1:
+Regions (the maps of ``python docs/make_3rps_figure.py --window``; the README figure is now the
+whole slice by the regions engine, checked by the slow test of tests/test_regions_oracle.py
+and, for (n+, n-), on two windows at the end of this file): around rho = (3, 3, 3), where each mode reaches its 8 solutions (16 in all). OM1:
 rho2, rho3 in [2.6, 3.4], eps 0.05 (~20 s); OM2: rho2, rho3 in [3.0, 3.2], eps 0.015 (~7 s;
 OM2's solutions are worse conditioned there: at eps 0.05 only ~15% of [3.0, 3.4]^2 gets a
 certified count). On a 0.5 grid of the oracle below the per-mode counts of the slice are 0,
