@@ -182,8 +182,13 @@ def design_system(model, names, slice_, quantity="cusps"):
     if quantity not in QUANTITIES:
         raise InputError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
     if quantity != "cusps":
+        why = dict(dkp_max="a certified form would pave the joint x design box with the "
+                   "regions engine and report the largest certified count (a lower bound of "
+                   "the maximum); it is not written",
+                   aspects="aspects need per-sheet signs, which the design system does not "
+                   "carry").get(quantity, "")
         raise NotImplementedError(f"quantity {quantity!r} is not implemented yet in "
-                                  f"design_map (only 'cusps')")
+                                  f"design_map (only 'cusps'): {why}")
     key = (model.name, tuple(sorted(model.parameters.items())), tuple(names),
            tuple(sorted((k, str(v)) for k, v in slice_.items())))
     if key in _SYSTEMS:
@@ -255,7 +260,7 @@ def _run_task(spec):
         os._exit(17)                      # test hook: this worker dies in the middle of a run
     from .paver import pave
     from .regions import pave_regions
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     system, _ = design_system(spec["model"], spec["names"], spec["slice"], spec["quantity"])
     lo, hi = np.array(spec["lo"]), np.array(spec["hi"])
     method = spec.get("method", "regions")
@@ -264,7 +269,7 @@ def _run_task(spec):
                rel_scale=REL_SCALE[method] * np.array(spec["eps"]))
     return dict(task=spec["task"], lower=p.lower, upper=p.upper, status=p.status,
                 count=p.count, complete=p.complete, seconds=time.perf_counter() - t0,
-                pid=os.getpid())
+                cpu_seconds=time.process_time() - c0, pid=os.getpid())
 
 
 def _serial(specs, deadline, bar):
@@ -533,6 +538,7 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
     done = len(results) == len(tasks) and all(r["complete"] for r in results.values())
     pav.run_status = "complete" if done else "time_limit"
     task_s = [float(results[i]["seconds"]) for i in sorted(results)]
+    task_cpu = [float(results[i].get("cpu_seconds", 0.0)) for i in sorted(results)]
     pav.meta = dict(
         model=model.name, kind="design", quantity=quantity,
         parameters={k: str(v) for k, v in model.parameters.items()},
@@ -542,6 +548,7 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
                     slice={k: str(v) for k, v in sl.items()}, quantity=quantity,
                     eps=eps_v.tolist(), grid=list(n), method=method),
         method=method, system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
-        task_seconds=task_s, executor=executor, elapsed_s=time.perf_counter() - t0)
+        task_seconds=task_s, task_cpu_seconds=task_cpu, executor=executor,
+        elapsed_s=time.perf_counter() - t0)
     _TASK_RESULTS[pav] = results
     return pav
