@@ -200,57 +200,71 @@ def source_polynomial(i):
     return sympy.sympify(text.replace("^", "**").replace("YI", "Y1"))
 
 
-def _tt_jacobian(x):
-    """d(X3, Y1, Z2)/d(phi, theta, sigma) at complex or real angles x (complex step, h)."""
-    h = 1e-30
-    x = np.asarray(x, dtype=complex)
-    cols = []
-    for k in range(3):
-        e = x.copy()
-        e[k] += 1j * h
-        cols.append(joints_of_rotation(rotation_tt(*e)).imag / h)
-    return np.array(cols).T
-
-
 def _adjugate(J):
     return np.array([[(-1) ** (i + j) * np.linalg.det(np.delete(np.delete(J, j, 0), i, 1))
                       for j in range(3)] for i in range(3)])
 
 
-def _cusp_conditions(x, k):
-    """(D, h_k) at real angles x: D = det J (J = dg/da), h_k = grad D . adj(J)[:, k]; grad D
-    by central differences of D, whose values are exact to rounding (J by complex step)."""
-    J = _tt_jacobian(x).real
-    D = np.linalg.det(J)
+def _expm_skew(w):
+    """exp of the skew matrix of w (real or complex), by its power series (|w| small)."""
+    W = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=complex)
+    out, term = np.eye(3, dtype=complex), np.eye(3, dtype=complex)
+    for n in range(1, 30):
+        term = term @ W / n
+        out = out + term
+    return out
+
+
+def _local_jacobian(R0, w):
+    """d g(R0 exp(w^)) / dw at real w (complex step): a chart of SO(3) without the
+    representation singularities of the angles."""
+    cols = []
+    for k in range(3):
+        e = np.asarray(w, dtype=complex).copy()
+        e[k] += 1e-30j
+        cols.append(joints_of_rotation(R0 @ _expm_skew(e)).imag / 1e-30)
+    return np.array(cols).T
+
+
+def _local_conditions(R0, w, k):
+    """(D, h_k) in the chart w -> R0 exp(w^): D = det J, h_k = grad D . adj(J)[:, k]. The
+    cusp set does not depend on the chart (D changes by a nonzero factor c, grad D by
+    c grad D plus a multiple of D, which changes nothing where D = 0)."""
+    J = _local_jacobian(R0, w)
     grad = np.empty(3)
     for i in range(3):
         e = np.zeros(3)
         e[i] = 1e-6
-        grad[i] = (np.linalg.det(_tt_jacobian(x + e).real)
-                   - np.linalg.det(_tt_jacobian(x - e).real)) / 2e-6
-    return np.array([D, grad @ _adjugate(J)[:, k]])
+        grad[i] = (np.linalg.det(_local_jacobian(R0, w + e))
+                   - np.linalg.det(_local_jacobian(R0, w - e))) / 2e-6
+    return np.array([np.linalg.det(J), grad @ _adjugate(J)[:, k]])
 
 
 def refine_cusp(angles, iters=60):
-    """A cusp near ``angles`` (phi, theta, sigma): minimum-norm Newton on (D, h_k) = 0 (the
-    cusp conditions of the angle-to-joint map g, columns k of adj J largest at the start),
-    derivatives by finite differences. Returns (angles, joints, residual of D relative to
-    |J|^3) or None when it does not converge."""
-    x = np.array(angles, float)
-    k = int(np.argmax(np.linalg.norm(_adjugate(_tt_jacobian(x).real), axis=0)))
+    """A cusp near the rotation of ``angles`` (phi, theta, sigma): minimum-norm Newton on
+    (D, h_k) = 0, the cusp conditions of g : SO(3) -> (X3, Y1, Z2) in a chart re-centred at
+    each step (so theta = 0 or pi is no obstacle), column k of adj J largest at the start,
+    derivatives by finite differences. Returns (angles, joints, residual) or None when it
+    does not converge, or ends where adj J = 0 (corank 2) or its column k vanishes (a root
+    of h_k that is no cusp)."""
+    R0 = rotation_tt(*angles).real
+    zero = np.zeros(3)
+    k = int(np.argmax(np.linalg.norm(_adjugate(_local_jacobian(R0, zero)), axis=0)))
     for _ in range(iters):
-        G = _cusp_conditions(x, k)
+        G = _local_conditions(R0, zero, k)
         dG = np.empty((2, 3))
         for i in range(3):
             e = np.zeros(3)
             e[i] = 1e-5
-            dG[:, i] = (_cusp_conditions(x + e, k) - _cusp_conditions(x - e, k)) / 2e-5
+            dG[:, i] = (_local_conditions(R0, e, k) - _local_conditions(R0, -e, k)) / 2e-5
         step = np.linalg.lstsq(dG, -G, rcond=None)[0]
-        x = x + step
+        R0 = R0 @ _expm_skew(step).real
         if np.max(np.abs(step)) < 1e-13:
             break
-    G = _cusp_conditions(x, k)
-    res = float(np.max(np.abs(G)))
+    res = float(np.max(np.abs(_local_conditions(R0, zero, k))))
     if not np.isfinite(res) or res > 1e-9:
         return None
-    return x, joints_of_rotation(rotation_tt(*x)), res
+    adj = _adjugate(_local_jacobian(R0, zero))
+    if np.abs(adj).max() < 1e-6 or np.linalg.norm(adj[:, k]) < 1e-3 * np.linalg.norm(adj):
+        return None             # corank 2, or column k vanishes (w_k = 0): not a cusp
+    return np.array(tt_angles(R0)), joints_of_rotation(R0), res
