@@ -26,6 +26,7 @@ import numpy as np
 
 from .cuspboxes import Evaluator, box_filter, search_domain, split_scale
 from .cusps import CuspSystem
+from .errors import InputError
 from .sheets import bisect_widest
 
 __all__ = ["characteristic_surfaces", "CharacteristicSets"]
@@ -161,7 +162,7 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
         raise TypeError(f"expected a Model or a joint-space Paving, got "
                         f"{type(model).__name__}")
     if not (isinstance(eps, (int, float)) and eps > 0):
-        raise ValueError(f"eps: expected a positive number, got {eps!r}")
+        raise InputError(f"eps: expected a positive number, got {eps!r}")
     system = CuspSystem(model, slice)
     ev = Evaluator(system)
     dlo, dhi, _ = search_domain(system, box)

@@ -21,6 +21,7 @@ import numpy as np
 import sympy
 
 from .codegen import enclose_constant
+from .errors import InputError
 from .solve import krawczyk
 
 __all__ = ["exact_number", "Evaluator", "contract_projections", "excludes", "box_filter",
@@ -33,17 +34,17 @@ TWO_PI = 2 * math.pi
 def exact_number(value, what):
     """An exact sympy number for a slice value or box bound (floats by their repr)."""
     if isinstance(value, bool):
-        raise ValueError(f"{what}: expected a number, got {value!r}")
+        raise InputError(f"{what}: expected a number, got {value!r}")
     if isinstance(value, float):
         if not math.isfinite(value):
-            raise ValueError(f"{what}: expected a finite number, got {value!r}")
+            raise InputError(f"{what}: expected a finite number, got {value!r}")
         return sympy.Rational(repr(value))
     try:
         e = sympy.sympify(value, rational=True)
     except (sympy.SympifyError, TypeError, SyntaxError):
-        raise ValueError(f"{what}: expected a number, got {value!r}") from None
+        raise InputError(f"{what}: expected a number, got {value!r}") from None
     if e.free_symbols or not e.is_number or not e.is_real:
-        raise ValueError(f"{what}: expected a real number, got {value!r}")
+        raise InputError(f"{what}: expected a real number, got {value!r}")
     return e
 
 
@@ -100,17 +101,42 @@ def _sqrt_up(x):
     return np.nextafter(np.sqrt(np.maximum(x, 0.0)), np.inf)
 
 
+def _dn(x):
+    return np.nextafter(x, -np.inf)
+
+
+def _up(x):
+    return np.nextafter(x, np.inf)
+
+
+def _square_roots(ulo, uhi, blo, bhi, dlo, dhi):
+    """u with (u + b)^2 = d, b in [blo, bhi], d in [dlo, dhi], intersected with [ulo, uhi]:
+    the hull of the two branches u = -b +- sqrt(d) (sums rounded outward); (lo, hi, empty)."""
+    slo, shi = _sqrt_dn(dlo), _sqrt_up(dhi)
+    p_lo, p_hi = np.maximum(ulo, _dn(slo - bhi)), np.minimum(uhi, _up(shi - blo))
+    n_lo, n_hi = np.maximum(ulo, _dn(-shi - bhi)), np.minimum(uhi, _up(-slo - blo))
+    p_ok, n_ok = p_lo <= p_hi, n_lo <= n_hi
+    nlo = np.where(n_ok, n_lo, p_lo)
+    nhi = np.where(p_ok, p_hi, n_hi)
+    return nlo, nhi, (dhi < 0) | ~(p_ok | n_ok)
+
+
 def contract_projections(ev, lo, hi, flo, fhi):
-    """Projections ``u^k = p`` (k = 1, 2): intersect u with p (k = 1) or +-sqrt(p).
+    """Projections ``u^k = p`` (k = 1, 2): intersect u with p (k = 1) or +-sqrt(p); k = 3:
+    ``(u + b)^2 = d`` (p = (b, d)), u in -b +- sqrt(d).
     Returns a mask of boxes proven empty; ``lo, hi`` are narrowed in place."""
     s = ev.s
     empty = np.zeros(lo.shape[1], dtype=bool)
-    base = s.m + ev.nel
-    for j, (ui, k, _) in enumerate(s.projections):
-        plo, phi = flo[base + j], fhi[base + j]
+    row = s.m + ev.nel
+    for ui, k, _ in s.projections:
+        plo, phi = flo[row], fhi[row]
         ulo, uhi = lo[ui], hi[ui]
+        row += 2 if k == 3 else 1
         if k == 1:
             nlo, nhi = np.maximum(ulo, plo), np.minimum(uhi, phi)
+        elif k == 3:
+            nlo, nhi, none = _square_roots(ulo, uhi, plo, phi, flo[row - 1], fhi[row - 1])
+            empty |= none
         else:
             empty |= phi < 0
             slo, shi = _sqrt_dn(plo), _sqrt_up(phi)
@@ -307,11 +333,11 @@ def search_domain(system, box):
     known = set(model.joint_names) | set(model.pose_names) | set(model.passive_names)
     for k in box:
         if k not in known:
-            raise ValueError(f"box: {k!r} is not a joint or pose coordinate of {model.name}")
+            raise InputError(f"box: {k!r} is not a joint or pose coordinate of {model.name}")
         if k in system.fixed:
-            raise ValueError(f"box: {k!r} is fixed by the slice")
+            raise InputError(f"box: {k!r} is fixed by the slice")
         if k not in {u.name for u in system.unknowns}:
-            raise ValueError(f"box: {k!r} is eliminated (explicit in the other unknowns); "
+            raise InputError(f"box: {k!r} is eliminated (explicit in the other unknowns); "
                              "bound the others instead")
     lo, hi, period = [], [], []
     for u in system.unknowns:
@@ -320,7 +346,7 @@ def search_domain(system, box):
             try:
                 a, b = box[name]
             except (TypeError, ValueError):
-                raise ValueError(f"box[{name!r}]: expected (lower, upper), got "
+                raise InputError(f"box[{name!r}]: expected (lower, upper), got "
                                  f"{box[name]!r}") from None
             a, b = exact_number(a, f"box[{name!r}][0]"), exact_number(b, f"box[{name!r}][1]")
         elif name in model.joint_limits:
@@ -329,7 +355,7 @@ def search_domain(system, box):
             a, b = model.bounds[name]
         a_f, b_f = enclose_constant(a)[0], enclose_constant(b)[1]
         if not a_f <= b_f or not (sympy.sympify(a) <= sympy.sympify(b)):
-            raise ValueError(f"box[{name!r}]: the interval [{a}, {b}] is empty")
+            raise InputError(f"box[{name!r}]: the interval [{a}, {b}] is empty")
         lo.append(a_f)
         hi.append(b_f)
         whole = name in model.periodic and b_f - a_f >= TWO_PI
@@ -339,11 +365,13 @@ def search_domain(system, box):
 
 def split_scale(system, scale):
     """Bisection weights: a free joint that an equation gives as ``u^k = p(others)`` (the
-    3-RPR legs) is contracted, hardly ever worth bisecting (its scale is multiplied by 8)."""
+    3-RPR legs) is contracted, hardly ever worth bisecting (its scale is multiplied by 8).
+    A completed square ``(u + b)^2 = d`` (k = 3) contracts u much less (b and d are both
+    wide): u keeps its scale."""
     out = scale.copy()
     nf = len(system.free)
     free = set(system.free)
-    for ui, _, p in system.projections:
-        if ui < nf and not (p.free_symbols & free):
+    for ui, k, p in system.projections:
+        if k != 3 and ui < nf and not (p.free_symbols & free):
             out[ui] *= 8
     return out

@@ -41,14 +41,28 @@ in ``r``; e.g. passive prismatic joints, or ``py`` in a 3-RPS constraint) are el
 is ``det A`` up to a nonzero constant factor and its kernel is the projection of ``ker A``:
 the cusp set is the same. The bounds of an eliminated unknown become range constraints.
 
+Kernel size. ``det J``, ``adj J`` and ``h_k`` are expanded polynomials (natural ∩ mean-value
+kernels) unless ``J`` is very sparse (at most ``m`` structural Leibniz terms) and its expanded
+determinant large: then they stay unexpanded sums of products of the entries of ``J``, in
+natural form (the leg-angle 3-RPS, ``models/3rps_legs.toml``: 1,990 kernel lines instead of
+~20,000; the quaternion 3-RPS modes have 18 of 24 terms and generate 11,000-18,000 lines either
+way, whose compilation did not finish in 11 minutes on the shared machine: use the leg-angle
+model). The system is the same; only its printed form changes.
+
 Search (slice mode): branch and bound over (free joints x D), exclusion by the generated
-interval kernels (natural ∩ mean-value form), contraction of unknowns an equation holds as
-``c u^k + r`` (``k = 1, 2``), Krawczyk on the search boxes (each column), float Newton plus
-inflation for roots on faces, refinement of each certified enclosure by iterated Krawczyk.
-Boxes that reach ``eps`` without a decision are *undecided* and reported; they are never
-counted.
+interval kernels, contraction of unknowns an equation holds as ``c u^k + r`` (``k = 1, 2``)
+and of free joints an equation holds as ``c ((u + b)^2 - d)`` (``u = -b +- sqrt(d)``),
+Krawczyk on the search boxes (each column), float Newton plus inflation for roots on faces,
+refinement of each certified enclosure by iterated Krawczyk. Boxes that reach ``eps``
+without a decision are *undecided* and reported; they are never counted.
+
+Curve mode (3 free joints): the same exclusions on a bisection paving, down to ``eps``; the
+kept boxes are joined into pieces (closures meeting, modulo the angle periods) and, with
+``separate``, refined at ``eps / 2, eps / 4, ...`` so that the pieces separate
+(:class:`CuspCurves` says what the pieces prove).
 """
 
+import itertools
 import os
 import time
 
@@ -60,6 +74,8 @@ from .codegen import FloatFunction, IntervalFunction, enclose_constant
 from .cuspboxes import (Evaluator, FoundCusps, adj_nonzero, box_filter,
                         exact_number, krawczyk_columns, newton, refine, search_domain,
                         split_scale)
+from .errors import InputError
+from .model import leibniz_terms
 from .problem import linear_term
 from .sheets import bisect_widest
 
@@ -68,6 +84,7 @@ __all__ = ["CuspSystem", "cusp_system", "cusps", "CuspResult", "CuspCurves", "re
 
 _DEBUG = os.environ.get("INTERVALWS_CUSPS_DEBUG", "") not in ("", "0")
 MAX_DET_OPS = 200_000
+COMPACT_DET_OPS = 200
 
 # What happens to a search box (and what it proves): excluded (an enclosure of F_i, det J
 # or some h_k excludes 0, or Krawczyk proves one S_k without root: no cusp in it); certified
@@ -80,6 +97,30 @@ MAX_DET_OPS = 200_000
 # the system
 # --------------------------------------------------------------------------------------
 
+
+
+def _leibniz_det(M):
+    """det M as the sum over the structurally nonzero permutations of signed products of
+    the entries, unexpanded."""
+    m = M.shape[0]
+    terms = []
+    for p in itertools.permutations(range(m)):
+        if all(M[i, p[i]] != 0 for i in range(m)):
+            sign = (-1) ** sum(1 for a in range(m) for b in range(a + 1, m) if p[a] > p[b])
+            terms.append(sign * sympy.Mul(*[M[i, p[i]] for i in range(m)]))
+    return sympy.Add(*terms)
+
+
+def _leibniz_adj(M):
+    """adj M with each cofactor an unexpanded :func:`_leibniz_det` of its minor."""
+    m = M.shape[0]
+    adj = sympy.zeros(m, m)
+    for i, j in itertools.product(range(m), repeat=2):
+        minor = M.copy()
+        minor.row_del(j)
+        minor.col_del(i)
+        adj[i, j] = (-1) ** (i + j) * _leibniz_det(minor)
+    return adj
 
 
 def _square_term(e, u):
@@ -136,6 +177,22 @@ def _projection(e, u):
     return None
 
 
+def _completed_square(e, u):
+    """(3, (b, d)) with e = c ((u + b)^2 - d), c a nonzero constant, b and d free of u (a
+    quadratic in u with a constant leading coefficient: the leg-angle 3-RPS joints); None
+    otherwise."""
+    if u not in e.free_symbols:
+        return None
+    c2 = sympy.diff(e, u, 2) / 2
+    if c2.free_symbols or not c2.is_number or c2 == 0:
+        return None
+    c1, c0 = sympy.diff(e, u).xreplace({u: 0}), e.xreplace({u: 0})
+    if sympy.expand(e - c2 * u ** 2 - c1 * u - c0) != 0:
+        return None
+    b = sympy.expand(c1 / (2 * c2))
+    return 3, (b, sympy.expand(b ** 2 - c0 / c2))
+
+
 class CuspSystem:
     """The cusp equations of a model on a joint slice, generated with sympy.
 
@@ -161,7 +218,7 @@ class CuspSystem:
         names = list(model.joint_names)
         for k in slice:
             if k not in names:
-                raise ValueError(f"slice: {k!r} is not an actuated joint of {model.name} "
+                raise InputError(f"slice: {k!r} is not an actuated joint of {model.name} "
                                  f"(joints: {', '.join(names)})")
         self.model = model
         self.fixed = {k: exact_number(v, f"slice[{k!r}]") for k, v in slice.items()}
@@ -169,30 +226,43 @@ class CuspSystem:
             lo, hi = model.joint_limits[k]
             v_lo, v_hi = enclose_constant(v)
             if v_hi < enclose_constant(lo)[0] or v_lo > enclose_constant(hi)[1]:
-                raise ValueError(f"slice {k} = {slice[k]} lies outside its joint limits "
+                raise InputError(f"slice {k} = {slice[k]} lies outside its joint limits "
                                  f"[{lo}, {hi}]")
         self.params = [q for q in model.joints if q.name in self.fixed]
         self.free = [q for q in model.joints if q.name not in self.fixed]
         F, dkp, elim = eliminate_linear(model.F, model.dkp_unknowns)
         if not dkp:
-            raise ValueError(f"{model.name}: every DKP unknown is explicit; the joint-space "
+            raise InputError(f"{model.name}: every DKP unknown is explicit; the joint-space "
                              "projection has no singularity (no det A)")
         self.F, self.dkp, self.eliminated = F, dkp, elim
         self.unknowns = self.free + self.dkp
         self.J = sympy.Matrix(F).jacobian(dkp)
         m = len(dkp)
+        # a very sparse J (at most m structural Leibniz terms, e.g. the leg-angle 3-RPS:
+        # 2 of 6) whose expanded det is large keeps det and adj as unexpanded sums of
+        # products of its entries, and the kernels of det, adj and h_k in natural form:
+        # expanding them (and their mean-value gradients) makes kernels of thousands of
+        # lines (3rps_legs: 12,546 lines for h_k, 318 compact). Small expanded determinants
+        # (3-RPR: 123 operations) keep the tighter expanded natural-and-mean-value kernels;
+        # denser ones (3-RPS quaternions, 18 of 24 terms) too: there the derivatives of
+        # the unexpanded products grow larger than the expansion (measured: 6,419 lines).
+        self.compact = (1 < m and leibniz_terms(self.J) <= m
+                        and sympy.count_ops(sympy.expand(self.J.det(method="berkowitz")))
+                        > COMPACT_DET_OPS)
         if m == 1:
             det = self.J[0, 0]
             adj = sympy.Matrix([[1]])
+        elif self.compact:
+            det, adj = _leibniz_det(self.J), _leibniz_adj(self.J)
         else:
             det = self.J.det(method="berkowitz")
             if sympy.count_ops(det) > MAX_DET_OPS:
-                raise ValueError(f"{model.name}: det A is too large to generate "
+                raise InputError(f"{model.name}: det A is too large to generate "
                                  f"({m}x{m} after eliminating the explicit unknowns)")
             adj = self.J.adjugate(method="berkowitz")
-        det = sympy.expand(det)
-        if det == 0:
-            raise ValueError(f"{model.name}: det A vanishes identically (every configuration "
+        det = det if self.compact else sympy.expand(det)
+        if det == 0 or (self.compact and sympy.expand(det) == 0):
+            raise InputError(f"{model.name}: det A vanishes identically (every configuration "
                              "is singular): no cusp system")
         self.det, self.adj = det, adj
         self.grad = [sympy.diff(det, u) for u in dkp]
@@ -210,10 +280,17 @@ class CuspSystem:
         for u_i, u in enumerate(self.unknowns):
             for e in F:
                 pr = _projection(e, u)
+                if pr is None and u in self.free:
+                    pr = _completed_square(e, u)
                 if pr is not None:
                     self.projections.append((u_i, pr[0], pr[1]))
                     break
         self._kernels = None
+
+    def projection_rows(self):
+        """The expressions the F kernel evaluates for the projections, in order."""
+        return [x for _, _, p in self.projections
+                for x in (p if isinstance(p, tuple) else (p,))]
 
     def square(self, k):
         return list(self.F) + [self.det, self.tangency[k]]
@@ -232,11 +309,12 @@ class CuspSystem:
             rows = list(self.F) + [self.det] + list(self.tangency)
             jac = list(sympy.Matrix(rows).jacobian(self.unknowns))
             V = self.variables
+            mv = True
             self._kernels = dict(
                 F=IntervalFunction(list(self.F) + [e for _, e in self.eliminated]
-                                   + [p for _, _, p in self.projections], V),
-                D=IntervalFunction([self.det] + list(self.adj), V),
-                H=IntervalFunction(list(self.tangency), V),
+                                   + self.projection_rows(), V),
+                D=IntervalFunction([self.det] + list(self.adj), V, mean_value=mv),
+                H=IntervalFunction(list(self.tangency), V, mean_value=mv),
                 JAC=IntervalFunction(jac, V, mean_value=False),
                 point=FloatFunction(rows + list(self.adj) + jac, V))
         return self._kernels
@@ -338,13 +416,22 @@ class CuspCurves:
     the union of the boxes ``lower[i], upper[i]`` (over ``variables``: the joints, then the
     DKP unknowns left after the elimination). The boxes are those of a bisection paving not
     excluded at ``eps``; they over-approximate the curves (some may hold no cusp).
-    ``piece`` labels the connected pieces of the union (boxes whose closures touch, joined
-    by :func:`intervalws.graph.union_find_components`). ``complete`` is False when
-    ``max_boxes`` stopped the paving (``pending`` boxes kept in the enclosure).
+    ``complete`` is False when ``max_boxes`` stopped the paving (``pending`` boxes kept in
+    the enclosure).
+
+    ``piece`` labels the connected pieces of the union of the closed boxes (boxes whose
+    closures meet, modulo the periods of the angles, joined by
+    :func:`intervalws.graph.union_find_components`). What that proves: the pieces are
+    disjoint closed sets covering the cusp set, so every connected component of the cusp
+    curves lies in one piece, and cusps of two pieces are on different curve components
+    (a piece may also hold no cusp: it then bounds nothing). ``levels`` lists ``(eps,
+    boxes, pieces)`` for each refinement (``separate`` halvings of ``eps``, each refining
+    the boxes kept at the level before, so pieces only split or vanish).
     """
 
     def __init__(self, variables, lower, upper, piece, complete, pending, boxes, seconds,
-                 model_name):
+                 model_name, levels=()):
+        self.levels = [tuple(x) for x in levels]
         self.variables = tuple(variables)
         self.lower, self.upper = lower, upper
         self.piece = piece
@@ -419,18 +506,36 @@ def _in_domain(ev, dlo, dhi, period, klo, khi):
 def _start(system, box):
     """What both searches start from: the evaluator, the search domain ``(dlo, dhi,
     period)``, its widths ``scale`` (1 where flat) and the bisection weights."""
+    dlo, dhi, period = search_domain(system, box)       # a bad box fails before codegen
     ev = Evaluator(system)
-    dlo, dhi, period = search_domain(system, box)
     scale = np.where(dhi > dlo, dhi - dlo, 1.0)
     return ev, dlo, dhi, period, scale, split_scale(system, scale)
 
 
-def _solve_slice(system, box, eps, tol, max_boxes, newton_width):
+def _seed(ev, found, cusp_boxes, undecided, starts, dlo, dhi, period, scale, tol):
+    """Float Newton from a grid of ``starts`` points per search coordinate (cell centres);
+    every converged point inside the domain that Krawczyk certifies is recorded (each is a
+    certified cusp; the branch and bound still has to exclude the rest)."""
+    axes = [dlo[i] + (np.arange(starts) + 0.5) * (dhi[i] - dlo[i]) / starts
+            for i in range(ev.n)]
+    pts = np.array(list(itertools.product(*axes))).T
+    x, _, ok = newton(ev, pts)
+    per = period > 0
+    x[per] = dlo[per, None] + np.mod(x[per] - dlo[per, None], period[per, None])
+    inside = ok & np.all((x >= dlo[:, None]) & (x <= dhi[:, None]), axis=0)
+    for j in np.flatnonzero(inside):
+        if not (len(found) and found.inside(x[:, j:j + 1], x[:, j:j + 1])[0]):
+            _inflate(ev, found, cusp_boxes, undecided, x[:, j], scale, tol, dlo, dhi, period)
+
+
+def _solve_slice(system, box, eps, tol, max_boxes, newton_width, starts=0):
     t0 = time.perf_counter()
     ev, dlo, dhi, period, scale, weights = _start(system, box)
     m, n = system.m, ev.n
     found = FoundCusps(n, period)
     cusp_boxes, undecided = [], []
+    if starts:
+        _seed(ev, found, cusp_boxes, undecided, starts, dlo, dhi, period, scale, tol)
     lo, hi = dlo[:, None].copy(), dhi[:, None].copy()
     boxes = pending = 0
     newton_tried = np.zeros((n, 0))
@@ -562,33 +667,44 @@ def _inflate(ev, found, cusp_boxes, undecided, p, scale, tol, dlo, dhi, period):
     return False
 
 
-def _touching_pairs(lo, hi):
-    """Pairs of boxes (N, d) whose closures intersect (sort and sweep on dimension 0)."""
-    N = lo.shape[0]
-    order = np.argsort(lo[:, 0], kind="stable")
-    slo, shi = lo[order], hi[order]
+def _touching_pairs(lo, hi, period=None):
+    """Pairs of boxes (N, d) whose closures intersect, modulo the periods (``period[t] > 0``:
+    coordinate t is a circle of that length; sort and sweep on dimension 0 over copies of
+    the boxes shifted by -1, 0, +1 periods)."""
+    N, d = lo.shape
+    per = [] if period is None else [t for t in range(d) if period[t] > 0]
+    shifts = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=len(per))))
+    slo, shi = [], []
+    for sh in shifts:
+        off = np.zeros(d)
+        off[per] = sh * np.asarray(period)[per]
+        slo.append(lo + off)
+        shi.append(hi + off)
+    alo, ahi = np.vstack(slo), np.vstack(shi)
+    order = np.argsort(alo[:, 0], kind="stable")
+    olo, ohi = alo[order], ahi[order]
     I, J = [], []
-    for a in range(N):
-        b_end = np.searchsorted(slo[:, 0], shi[a, 0], side="right")
+    for a in range(olo.shape[0]):
+        b_end = np.searchsorted(olo[:, 0], ohi[a, 0], side="right")
         if b_end <= a + 1:
             continue
         cand = np.arange(a + 1, b_end)
-        ok = np.all((slo[cand] <= shi[a]) & (shi[cand] >= slo[a]), axis=1)
-        I.append(np.full(int(ok.sum()), order[a]))
-        J.append(order[cand[ok]])
+        ok = np.all((olo[cand] <= ohi[a]) & (ohi[cand] >= olo[a]), axis=1)
+        I.append(np.full(int(ok.sum()), order[a]) % N)
+        J.append(order[cand[ok]] % N)
     if not I:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(I).astype(np.int64), np.concatenate(J).astype(np.int64)
+    i, j = np.concatenate(I).astype(np.int64), np.concatenate(J).astype(np.int64)
+    keep = i != j
+    return i[keep], j[keep]
 
 
-def _pave_curves(system, box, eps, max_boxes):
-    t0 = time.perf_counter()
-    ev, dlo, dhi, _, _, weights = _start(system, box)
-    n = ev.n
-    kept = []
-    lo, hi = dlo[:, None].copy(), dhi[:, None].copy()
+def _curve_level(ev, lo, hi, weights, eps, budget):
+    """Bisect boxes (n, N) until each is excluded or at most ``eps`` wide (relative to the
+    weights): (kept lo, kept hi, pending lo, pending hi, boxes evaluated)."""
+    kept_lo, kept_hi = [], []
     boxes = 0
-    while lo.shape[1] and boxes + lo.shape[1] <= max_boxes:
+    while lo.shape[1] and boxes + lo.shape[1] <= budget:
         boxes += lo.shape[1]
         lo, hi, _, _ = box_filter(ev, lo, hi)
         if _DEBUG:
@@ -596,25 +712,48 @@ def _pave_curves(system, box, eps, max_boxes):
         if not lo.shape[1]:
             break
         small = np.max((hi - lo) / weights[:, None], axis=0) <= eps
-        if small.any():
-            kept.append((lo[:, small], hi[:, small]))
+        kept_lo.append(lo[:, small])
+        kept_hi.append(hi[:, small])
         lo, hi = lo[:, ~small], hi[:, ~small]
         if lo.shape[1]:
             lo, hi = bisect_widest(lo, hi, weights)
-    pending = lo.shape[1]            # boxes not processed (max_boxes): kept in the enclosure
-    if pending:
-        kept.append((lo, hi))
-    klo = np.hstack([k[0] for k in kept]).T.copy() if kept else np.zeros((0, n))
-    khi = np.hstack([k[1] for k in kept]).T.copy() if kept else np.zeros((0, n))
-    i, j = _touching_pairs(klo, khi)
-    piece = graph.union_find_components(klo.shape[0], i, j) if klo.shape[0] else \
-        np.zeros(0, dtype=np.int64)
-    return CuspCurves([u.name for u in system.unknowns], klo, khi, piece, pending == 0,
-                      pending, boxes, time.perf_counter() - t0, system.model.name)
+    n = lo.shape[0]
+    klo = np.hstack(kept_lo) if kept_lo else np.zeros((n, 0))
+    khi = np.hstack(kept_hi) if kept_hi else np.zeros((n, 0))
+    return klo, khi, lo, hi, boxes
+
+
+def _pieces(lo, hi, period):
+    """Labels of the connected pieces of the union of the closed boxes (N, d)."""
+    if not lo.shape[0]:
+        return np.zeros(0, dtype=np.int64)
+    i, j = _touching_pairs(lo, hi, period)
+    return graph.union_find_components(lo.shape[0], i, j)
+
+
+def _pave_curves(system, box, eps, max_boxes, separate):
+    t0 = time.perf_counter()
+    ev, dlo, dhi, period, _, weights = _start(system, box)
+    lo, hi = dlo[:, None].copy(), dhi[:, None].copy()
+    boxes, levels = 0, []
+    for level in range(separate + 1):
+        klo, khi, plo, phi, b = _curve_level(ev, lo, hi, weights, eps / 2 ** level,
+                                             max_boxes - boxes)
+        boxes += b
+        lo, hi = np.hstack([klo, plo]), np.hstack([khi, phi])   # pending boxes stay in
+        piece = _pieces(lo.T, hi.T, period)
+        npieces = int(piece.max() + 1) if piece.size else 0
+        levels.append((eps / 2 ** level, lo.shape[1], npieces))
+        if plo.shape[1] or not lo.shape[1]:
+            break
+    pending = plo.shape[1]          # boxes not processed (max_boxes): kept in the enclosure
+    return CuspCurves([u.name for u in system.unknowns], lo.T.copy(), hi.T.copy(), piece,
+                      pending == 0, pending, boxes, time.perf_counter() - t0,
+                      system.model.name, levels)
 
 
 def cusps(model, slice=None, box=None, eps=1e-6, tol=1e-9, max_boxes=2_000_000,
-          curves=None, newton_width=1 / 64):
+          curves=None, newton_width=1 / 64, separate=0, starts=0):
     """Certified cusp points of a 2-D joint slice, or cusp curves of a 3-D joint space.
 
     Parameters
@@ -635,6 +774,15 @@ def cusps(model, slice=None, box=None, eps=1e-6, tol=1e-9, max_boxes=2_000_000,
     curves : bool, optional
         Curve mode (3 free joints). Default: True when no slice is given and the model has
         3 joints.
+    starts : int
+        Slice mode: first run float Newton from a grid of ``starts`` points per search
+        coordinate and certify the roots it reaches (Krawczyk, as every cusp), so that cusps
+        are found even when ``max_boxes`` stops the exclusion of the rest (``complete`` then
+        False: the certified cusps are cusps, others may exist).
+    separate : int
+        Curve mode: refine the enclosure ``separate`` more times, halving ``eps`` each time,
+        so that its connected pieces separate (``CuspCurves.levels`` gives the pieces at
+        each ``eps``).
 
     Returns
     -------
@@ -642,7 +790,7 @@ def cusps(model, slice=None, box=None, eps=1e-6, tol=1e-9, max_boxes=2_000_000,
 
     Raises
     ------
-    ValueError
+    InputError
         A slice naming an unknown joint, a slice leaving the wrong number of free joints,
         a model without a usable det A, an empty box.
 
@@ -654,27 +802,31 @@ def cusps(model, slice=None, box=None, eps=1e-6, tol=1e-9, max_boxes=2_000_000,
     (6, True, True)
     """
     if not hasattr(model, "joint_names"):
-        raise ValueError(f"model: expected an intervalws Model, got {type(model).__name__}")
+        raise InputError(f"model: expected an intervalws Model, got {type(model).__name__}")
     if slice is not None and not isinstance(slice, dict):
-        raise ValueError(f"slice: expected a dict joint name -> value, got {slice!r}")
+        raise InputError(f"slice: expected a dict joint name -> value, got {slice!r}")
     nfree = len(model.joints) - len(slice or {})
     if curves is None:
         curves = slice is None and nfree == 3
     if curves:
         if nfree != 3:
-            raise ValueError(f"cusps(curves=True): {nfree} joints are free, the curve mode "
+            raise InputError(f"cusps(curves=True): {nfree} joints are free, the curve mode "
                              "needs 3 (fix the others with slice=...)")
     elif nfree != 2:
         free = [q for q in model.joint_names if q not in (slice or {})]
-        raise ValueError(f"cusps: the slice leaves {nfree} free joints ({', '.join(free)}); "
+        raise InputError(f"cusps: the slice leaves {nfree} free joints ({', '.join(free)}); "
                          "cusp points need exactly 2 (fix the others with slice=...), "
                          "cusp curves 3 (curves=True)")
     if not (isinstance(eps, (int, float)) and eps > 0):
-        raise ValueError(f"eps: expected a positive number, got {eps!r}")
+        raise InputError(f"eps: expected a positive number, got {eps!r}")
     system = CuspSystem(model, slice)
     if curves:
-        return _pave_curves(system, box, eps if eps != 1e-6 else 1 / 64, max_boxes)
-    return _solve_slice(system, box, eps, tol, max_boxes, newton_width)
+        if not (isinstance(separate, int) and separate >= 0):
+            raise InputError(f"separate: expected a nonnegative int, got {separate!r}")
+        return _pave_curves(system, box, eps if eps != 1e-6 else 1 / 64, max_boxes, separate)
+    if not (isinstance(starts, int) and starts >= 0):
+        raise InputError(f"starts: expected a nonnegative int, got {starts!r}")
+    return _solve_slice(system, box, eps, tol, max_boxes, newton_width, starts)
 
 
 def report_section(result):

@@ -11,7 +11,7 @@ from .plotting_base import (STATUS_LABELS, STATUS_ORDER, UNDECIDED_COLOR, SINGUL
                             axis_label, box_classes, legend_right, new_axes, problem_word,
                             rectangles, units_of)
 
-__all__ = ["plot_boxes_3d", "plot_accuracy_map", "plot_cusps"]
+__all__ = ["plot_boxes_3d", "plot_accuracy_map", "plot_cusps", "plot_cusp_curves"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -373,7 +373,9 @@ def plot_cusps(cusps, ax=None, coords=None, label=True, annotate=False, **kwargs
     ----------
     cusps : CuspResult
     ax : matplotlib Axes, optional
-    coords : the two coordinates (horizontal, vertical); default the two free joints
+    coords : the two coordinates (horizontal, vertical); default the two free joints. On a
+        3-D axes (``projection="3d"``, e.g. from :func:`plot_cusp_curves`): three
+        coordinates, default the first three variables (the joints)
     label : bool, label the artist "cusp (certified)" for a legend
     annotate : bool, write the cusp number next to each marker
     kwargs : passed to ``ax.scatter``
@@ -391,15 +393,22 @@ def plot_cusps(cusps, ax=None, coords=None, label=True, annotate=False, **kwargs
     >>> plot_cusps(c)[0].get_label()
     'cusp (certified)'
     """
+    three = getattr(ax, "name", "") == "3d"       # a 3-D joint view: three coordinates
     if coords is None:
-        coords = [v for v in cusps.variables if v not in cusps.slice][:2]
-    jx, jy = (cusps.variables.index(c) for c in coords)
+        coords = ([v for v in cusps.variables][:3] if three else
+                  [v for v in cusps.variables if v not in cusps.slice][:2])
+    jx, jy = (cusps.variables.index(c) for c in coords[:2])
     if ax is None:
         ax = new_axes()
     style = dict(marker="*", s=160, facecolors="white", edgecolors="black", linewidths=1.2,
                  zorder=5)
     style.update(kwargs)
     mid = cusps.mid
+    if three:
+        jz = cusps.variables.index(coords[2])
+        art = ax.scatter(mid[:, jx], mid[:, jy], mid[:, jz], depthshade=False,
+                         label="cusp (certified)" if label else None, **style)
+        return [art]
     art = ax.scatter(mid[:, jx], mid[:, jy], label="cusp (certified)" if label else None,
                      **style)
     out = [art]
@@ -408,3 +417,46 @@ def plot_cusps(cusps, ax=None, coords=None, label=True, annotate=False, **kwargs
             out.append(ax.annotate(str(i + 1), (a, b), textcoords="offset points",
                                    xytext=(6, 6), fontsize=8))
     return out
+
+
+def plot_cusp_curves(curves, ax=None, joints=None, alpha=0.9, max_boxes=20000, legend=True):
+    """3-D joint view of an enclosure of cusp curves (``iw.cusps`` in curve mode): the boxes
+    projected to three joints, one colour per connected piece (``curves.piece``).
+
+    The union of the drawn boxes contains the joint projection of every cusp; two colours
+    are pieces proven disjoint (see :class:`intervalws.cusps.CuspCurves`). Add the cusps of
+    slices with ``plot_cusps(result, ax=ax)`` on the same 3-D axes.
+
+    Returns the list of artists (one Poly3DCollection per piece, then the legend).
+    """
+    from matplotlib import colormaps
+    from matplotlib.patches import Patch
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    joints = list(joints or curves.variables[:3])
+    if len(joints) != 3:
+        raise ValueError(f"joints: expected three coordinates, got {joints!r}")
+    if ax is None:
+        from matplotlib.figure import Figure
+        ax = Figure(figsize=(7, 6)).add_subplot(projection="3d")
+    lo, hi = curves.joint_boxes(joints)
+    cmap = colormaps["tab10"]
+    artists, handles = [], []
+    ax.computed_zorder = False
+    for p in range(curves.pieces):
+        idx = np.flatnonzero(curves.piece == p)[:max_boxes]
+        box, face = _visible_faces(lo[idx], hi[idx])
+        rgba = cmap(p % 10)
+        pc = Poly3DCollection(_face_polygons(lo[idx], hi[idx], box, face),
+                              facecolors=[rgba[:3] + (alpha,)], edgecolors="none")
+        ax.add_collection3d(pc)
+        artists.append(pc)
+        handles.append(Patch(facecolor=rgba, label=f"piece {p + 1} ({idx.size} boxes)"))
+    if len(curves):
+        for j, setlim in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
+            setlim(lo[:, j].min(), hi[:, j].max())
+    for j, setlab in enumerate((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
+        setlab(joints[j])
+    if legend and handles:
+        artists.append(ax.legend(handles=handles, loc="upper left", fontsize="small",
+                                 title="cusp curves (enclosure)", title_fontsize="small"))
+    return artists

@@ -310,6 +310,34 @@ def test_bad_input(rpr3):
         iw.cusps(flat)
 
 
+def test_bad_input_is_one_input_error(rpr3):
+    """Issue 13: more than 2 free joints without the curve mode, a model without det A and
+    an empty box each give one InputError (raised before any kernel is generated)."""
+    from intervalws.errors import InputError
+    cases = [
+        (dict(model=rpr3, slice={}), "cusp points need exactly 2"),
+        (dict(model=rpr3, slice=None, curves=False), "leaves 3 free joints"),
+        (dict(model=iw.load_model("3ppps"), slice={"x1": 0}), "free joints"),
+        (dict(model=rpr3, slice={"rho1": RHO1}, box={"rho2": (5, 4)}), "empty"),
+        (dict(model=rpr3, slice={"rho1": RHO1}, box={"x": (1, -1)}), "empty"),
+        (dict(model=rpr3, slice={"rho1": RHO1}, box={"rho2": (5,)}), "expected \\(lower"),
+        (dict(model=rpr3, slice={"rho1": RHO1}, eps=0), "eps"),
+        (dict(model=rpr3, slice={"rho1": "a"}), "expected a real number"),
+        (dict(model=rpr3, slice={"rho1": float("nan")}), "finite"),
+        (dict(model="3rpr", slice={"rho1": RHO1}), "expected an intervalws Model"),
+    ]
+    x, y, r, s = sympy.symbols("x y r s")
+    flat = iw.Model.from_sympy(name="flat", pose=[x, y], joints=[r, s],
+                               equations=[x - r, y - s], bounds={"x": [-1, 1], "y": [-1, 1]},
+                               joint_limits={"r": [-1, 1], "s": [-1, 1]})
+    cases.append((dict(model=flat), "no det A"))
+    for kw, msg in cases:
+        with pytest.raises(InputError, match=msg):
+            iw.cusps(**kw)
+    with pytest.raises(InputError, match="eps"):
+        iw.characteristic_surfaces(rpr3, slice={"rho1": RHO1}, eps=-1)
+
+
 @pytest.mark.skipif(not SLOW, reason="a second slice search; set INTERVALWS_SLOW=1")
 def test_box_restricts_the_search(rpr3, rpr3_cusps):
     i2 = rpr3_cusps.variables.index("rho2")
@@ -425,6 +453,52 @@ def test_3rpr_cusp_curves_meet_each_slice_at_its_cusps(rpr3, rpr3_cusps):
         assert sel.any()
     with pytest.raises(ValueError, match="curve mode needs 3"):
         iw.cusps(rpr3, slice={"rho1": 1}, curves=True)
+
+
+def _pieces_apart(cur):
+    """Boxes of different pieces have disjoint closures, modulo 2 pi in alpha."""
+    ia = cur.variables.index("alpha")
+    for p in range(cur.pieces):
+        a_lo, a_hi = cur.lower[cur.piece == p], cur.upper[cur.piece == p]
+        b_lo, b_hi = cur.lower[cur.piece > p], cur.upper[cur.piece > p]
+        for k in (-1, 0, 1):
+            off = np.zeros(len(cur.variables))
+            off[ia] = 2 * np.pi * k
+            for i in range(0, len(a_lo), 256):
+                lo, hi = a_lo[i:i + 256, None] + off, a_hi[i:i + 256, None] + off
+                meet = np.all((lo <= b_hi[None]) & (b_lo[None] <= hi), axis=2)
+                assert not meet.any()
+
+
+def test_3rpr_cusp_curves_refined_into_pieces(rpr3, rpr3_cusps):
+    """separate=1: the enclosure is refined once at eps / 2 (levels records both); every
+    slice cusp is still enclosed, and boxes of different pieces do not touch."""
+    cur = iw.cusps(rpr3, eps=1 / 8, separate=1)
+    assert cur.complete and [lv[0] for lv in cur.levels] == [1 / 8, 1 / 16]
+    assert cur.levels[-1][1:] == (len(cur), cur.pieces)
+    for row in rpr3_cusps.mid:
+        assert cur.meets(row, rpr3_cusps.variables).any()
+    _pieces_apart(cur)
+
+
+@pytest.mark.skipif(not SLOW, reason="four refinement levels, about 2 minutes; set "
+                                     "INTERVALWS_SLOW=1")
+def test_3rpr_cusp_curves_have_two_components(rpr3):
+    """Refined to eps 1/128 the enclosure falls apart into pieces; the cusps of the slices
+    rho1 = 10, 14.98, 20 lie in two different pieces, so the cusp curves of the 3-RPR have
+    at least two connected components (pieces are disjoint closed sets covering them)."""
+    cur = iw.cusps(rpr3, eps=1 / 16, separate=3)
+    assert cur.complete and [lv[0] for lv in cur.levels] == [1 / 16, 1 / 32, 1 / 64, 1 / 128]
+    assert cur.levels[0][2] == 1 and cur.pieces >= 2
+    _pieces_apart(cur)
+    holding = set()
+    for c in (10.0, RHO1, 20.0):
+        res = iw.cusps(rpr3, slice={"rho1": c})
+        for row in res.mid:
+            hit = cur.meets(row, res.variables)
+            assert hit.any()
+            holding |= set(cur.piece[hit].tolist())
+    assert len(holding) >= 2
 
 
 def test_report_lists_the_cusps(rpr3_cusps, tmp_path):
