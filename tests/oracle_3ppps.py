@@ -26,7 +26,7 @@ import numpy as np
 
 __all__ = ["rotation_tt", "tt_angles", "joints_of_rotation", "quaternion_matrix",
            "dkp", "full_configuration", "SOURCE_POINT", "SOURCE_CUSP_POLYNOMIALS",
-           "source_polynomial", "refine_cusp"]
+           "source_polynomial", "refine_cusp", "follow"]
 
 # the trajectory point of source 000, "Define the trajectory (1/4)"
 SOURCE_POINT = {"X3": 9 / 20, "Y1": 0.0, "Z2": 1 / 40}
@@ -268,3 +268,34 @@ def refine_cusp(angles, iters=60):
     if np.abs(adj).max() < 1e-6 or np.linalg.norm(adj[:, k]) < 1e-3 * np.linalg.norm(adj):
         return None             # corank 2, or column k vanishes (w_k = 0): not a cusp
     return np.array(tt_angles(R0)), joints_of_rotation(R0), res
+
+
+def _newton_one(q, target):
+    """Newton on (q^T M_i q - t_i q.q, q.q - 1) from q; (q, det of the 4x4 Jacobian)."""
+    A = _M - np.asarray(target, float)[:, None, None] * np.eye(4)[None]
+    for _ in range(12):
+        Aq = np.einsum("iab,b->ia", A, q)
+        J = np.vstack([2 * Aq, 2 * q])
+        dq = np.linalg.solve(J, np.concatenate([Aq @ q, [q @ q - 1]]))
+        q = q - dq
+        if np.abs(dq).max() < 1e-14:
+            break
+    return q, float(np.linalg.det(J))
+
+
+def follow(q, polyline, step=0.004):
+    """Follow the DKP solution q (unit quaternion) along a joint polyline (rows X3, Y1, Z2)
+    by Newton at joint steps <= ``step``. Returns the end quaternion, or None when the
+    Jacobian's sign changes (a singularity: the branch leaves the aspect) or a step jumps
+    (more than 0.05 in q)."""
+    poly = np.asarray(polyline, float)
+    q = np.asarray(q, float).copy()
+    s0 = np.sign(_newton_one(q, poly[0])[1])
+    for a, b in zip(poly[:-1], poly[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        for s in np.linspace(0, 1, n + 1)[1:]:
+            new, d = _newton_one(q, a + s * (b - a))
+            if np.sign(d) != s0 or np.linalg.norm(new - q) > 0.05:
+                return None
+            q = new
+    return q

@@ -17,7 +17,7 @@ import pytest
 import sympy
 
 import intervalws as iw
-from oracle_3ppps import (SOURCE_POINT, dkp, full_configuration, joints_of_rotation,
+from oracle_3ppps import (SOURCE_POINT, dkp, follow, full_configuration, joints_of_rotation,
                           quaternion_matrix)
 
 SLOW = os.environ.get("INTERVALWS_SLOW") == "1"
@@ -136,3 +136,30 @@ def test_theta_faces_stay_uncounted(js, model):
     c = 0.5 * near.lower[ok] + 0.5 * near.upper[ok]
     for p in c[np.random.default_rng(1).choice(len(c), 10, replace=False)]:
         assert len(dkp(*p)[0]) == near.count[ok][0]
+
+
+# closed joint triangles P -> A -> B -> P found by the oracle (numpy Newton from the
+# solutions at the source's point P, random vertices): each takes one det A < 0 assembly
+# mode (numbered by phi) to another without meeting a singularity
+LOOPS_NEG = [((1.179, -0.303, -0.905), (1.018, 1.066, -1.22), 0, 1),
+             ((-0.731, 0.527, 0.528), (-0.822, 1.274, 0.462), 0, 2),
+             ((-0.038, 1.052, 1.172), (-0.384, 0.193, -0.481), 3, 0)]
+
+
+def test_oracle_loops_join_the_four_assembly_modes_of_one_aspect():
+    """Source 000, "Define the trajectory": a path at (Y1, X3, Z2) = (0, 9/20, 1/40)
+    joining the 4 assembly modes of one aspect. Followed by the oracle (not certified: see
+    the README), the three loops join the 4 modes with det A < 0 (0 -> 1, 0 -> 2, 3 -> 0)."""
+    P = np.array([SOURCE_POINT[k] for k in ("X3", "Y1", "Z2")])
+    sols, complete = dkp(*P)
+    neg = [s["q"] for s in sols if s["detA"] < 0]
+    assert complete and len(neg) == 4
+    joined = set()
+    for A, B, i, j in LOOPS_NEG:
+        end = follow(neg[i], [P, A, B, P])
+        assert end is not None
+        hit = [k for k, u in enumerate(neg) if min(np.linalg.norm(end - u),
+                                                   np.linalg.norm(end + u)) < 1e-8]
+        assert hit == [j]
+        joined |= {i, j}
+    assert joined == {0, 1, 2, 3}
