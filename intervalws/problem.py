@@ -373,8 +373,12 @@ class Problem:
         arithmetic)."""
         m = self.m
         z = np.zeros(r.shape)
-        _, _, ok = affine_krawczyk(z, z, y, jlo, jhi, r)
-        bad = np.nonzero(~ok)[0]
+        _, khi, ok = affine_krawczyk(z, z, y, jlo, jhi, r)
+        # khi = M r with M = |I - Y A| (magnitudes): when (M r)_i >= r_i for every i, the
+        # spectral radius of M is >= 1 (Collatz-Wielandt) and no weight vector passes
+        with np.errstate(all="ignore"):
+            hopeless = np.all(khi >= (1 + 1e-6) * r, axis=0)
+        bad = np.nonzero(~ok & ~hopeless)[0]
         if bad.size:
             Y = y[:, bad].T.reshape(-1, m, m)
             Jm = (0.5 * (jlo[:, bad] + jhi[:, bad])).T.reshape(-1, m, m)

@@ -56,11 +56,21 @@ The engine
    The other sub-boxes are bisected down to a width tied to ``Pb``'s (as the pending boxes
    of the sheet engine) and handed to the children of ``Pb`` when ``Pb`` is bisected. A
    box with no open sub-box left is regular; if some block has no sub-box left at all, the
-   box provably holds no solution (OUTSIDE, count 0).
+   box provably holds no solution (OUTSIDE, count 0). Each test above is a function of
+   ``(Pb, V)`` only, so a sub-box at the split width that a round left unchanged (not
+   contracted, not decided) is *parked* until the rounds of that box end instead of being
+   tested again; it stays open. The float preconditioners (midpoint inverses) only steer
+   the tests: any float matrix is sound there.
 2. Only the boxes not proved regular are bisected, down to ``eps``. Regular boxes are
    leaves once at most ``LEAF_MAX`` eps wide (``LEAF_MAX_3D`` for 3 or more coordinates);
    wider ones are split without any test (sub-boxes of a regular box are regular), so the
-   leaves resolve the map evenly for figures and sampling.
+   leaves resolve the map evenly for figures and sampling. In 3 or more coordinates the
+   regularity of a box is tested only when a round of bisections ends (every coordinate
+   still wider than ``eps`` has the same depth) or at ``eps``; the boxes in between are
+   bisected without a test and keep their parent's open and proved sub-boxes (skipping a
+   test only leaves a box open: it is never a proof). A box proved regular before is
+   regular at once (it inherits no open sub-box). Measured on the 3-RPR cube [10, 20]^3 at
+   eps 31.5/64: the same leaves' uncounted share (18.2 %) for 30 % less CPU.
 3. The regular leaves are joined into face-adjacency components (:mod:`intervalws.graph`,
    periodic parameters glued). Each component is a connected set disjoint from Sigma, so
    one certified count at one point of it holds for all its boxes. The point is the
@@ -122,6 +132,7 @@ from .paver import SheetsRun, join_leaves, leaf_sheets, solve_boxes
 from .paving import INSIDE, OUTSIDE, PENDING, UNDECIDED, Paving, empty_sheets
 from .sheets import bisect_widest, contracted, domain_scale, relative_width
 from .solve import NO_ROOT, SolveState
+from .solve_kernels import solve_small
 
 __all__ = ["check_domain", "pave_regions", "POINT_TRIES"]
 
@@ -154,19 +165,20 @@ def check_domain(names, lo, hi, period, what):
 
 def _inv_mid(jlo, jhi, m):
     """Float inverses of the midpoint matrices (row-major (m*m, K) columns), as a row-major
-    (m*m, K) array, and a mask of the columns where the inverse is finite."""
+    (m*m, K) array, and a mask of the columns where the inverse is finite (any float matrix
+    is a sound preconditioner: this one only makes the tests sharp)."""
     K = jlo.shape[1]
-    A = (0.5 * jlo + 0.5 * jhi).T.reshape(K, m, m)
-    fin = np.all(np.isfinite(A.reshape(K, -1)), axis=1)
-    A = np.where(fin[:, None, None], A, np.eye(m))
-    with np.errstate(all="ignore"):
-        det = np.linalg.det(A)
-        ok = fin & np.isfinite(det) & (det != 0)
-        A = np.where(ok[:, None, None], A, np.eye(m))
-        Y = np.linalg.inv(A)
-    ok &= np.all(np.isfinite(Y.reshape(K, -1)), axis=1)
-    Y = np.where(ok[:, None, None], Y, 0.0)
-    return np.ascontiguousarray(Y.reshape(K, m * m).T), ok
+    a = np.ascontiguousarray(0.5 * jlo + 0.5 * jhi)
+    ok = np.all(np.isfinite(a), axis=0)
+    y = np.zeros((m * m, K))
+    for j in range(m):
+        e = np.zeros((m, K))
+        e[j] = 1.0
+        x, good = solve_small(a, e)
+        ok &= good
+        y[j::m] = x
+    y[:, ~ok] = 0.0
+    return y, ok
 
 
 class _Sign:
@@ -245,19 +257,20 @@ def _face_free(pb, plo, phi, vlo, vhi):
     return ok
 
 
-def regularity(pb, plo, phi, state, split_rel, rounds, sign=None):
+def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
     """Prove parameter boxes regular for one block ``pb`` by exclusion over nested boxes.
 
     ``state.pend_*`` holds the open sub-boxes of ``D`` per parameter box (``owner``); the
     sheets of ``state`` mark the parameter boxes where some sub-box was proved regular (it
     may hold solutions; one marker box each, inherited by the children), so a box with no
     open sub-box and no marker provably holds no solution of this block. On return the open
-    sub-boxes are those not yet proved excluded or regular."""
+    sub-boxes are those not yet proved excluded or regular. ``only`` (B,) bool: the boxes to
+    work on (default all); the others keep their state untouched."""
     B = plo.shape[1]
     m = pb.m
     scale = np.maximum(pb.domain_hi - pb.domain_lo, 1e-300)
-    active = np.ones(B, bool)
-    if state.sh_owner.size:
+    active = np.ones(B, bool) if only is None else only.copy()
+    if state.sh_owner.size and active.any():
         # proved sub-boxes inherited from the parent: drop those that hold no root over
         # this (smaller) box, so that a block without solutions here is seen as such
         so = state.sh_owner
@@ -266,11 +279,13 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None):
         if pb._guard is not None:
             excl |= pb._guard_test(plo[:, so], phi[:, so], state.sh_lo,
                                    state.sh_hi) == NO_ROOT
+        excl &= active[so]
         if excl.any():
             k = ~excl
             state.sh_owner = so[k]
             state.sh_lo, state.sh_hi = state.sh_lo[:, k], state.sh_hi[:, k]
             state.sh_klo, state.sh_khi = state.sh_klo[:, k], state.sh_khi[:, k]
+    parked = []
     for _ in range(rounds):
         taken = state.take_pending(active)
         if taken is None:
@@ -304,9 +319,34 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None):
                     setattr(state, name, np.concatenate([getattr(state, name), a[:, ok]],
                                                         axis=1))
         splittable = relative_width(pb, vlo, vhi, scale) > split_rel[ow]
-        active &= state.requeue(pb, B, ow, vlo, vhi, np.nonzero(~done)[0], splittable,
-                                done | contracted(ulo, uhi, vlo, vhi))
+        moved = contracted(ulo, uhi, vlo, vhi)
+        # a sub-box at the split width that this round left unchanged would give the same
+        # result again on this parameter box: it is parked until the rounds end
+        stall = ~done & ~splittable & ~moved
+        pk = np.nonzero(stall)[0]
+        parked.append((ow[pk], vlo[:, pk], vhi[:, pk]))
+        active &= state.requeue(pb, B, ow, vlo, vhi, np.nonzero(~done & ~stall)[0],
+                                splittable, done | moved)
+    if parked:
+        po = np.concatenate([p[0] for p in parked])
+        plo_ = np.concatenate([p[1] for p in parked], axis=1)
+        phi_ = np.concatenate([p[2] for p in parked], axis=1)
+        state.pend_owner = np.concatenate([state.pend_owner, po])
+        state.pend_lo = np.concatenate([state.pend_lo, plo_], axis=1)
+        state.pend_hi = np.concatenate([state.pend_hi, phi_], axis=1)
     return state
+
+
+def _tested(depth, wide, final):
+    """The boxes of a level whose regularity is tested: in 3 or more coordinates, those at
+    eps and those whose coordinates still wider than eps have the same depth (the boxes
+    that end a round of bisections); in 1 or 2, all."""
+    if depth.shape[1] <= 2:
+        return np.ones(depth.shape[0], bool)
+    big = np.iinfo(np.int64).max
+    dmin = np.min(np.where(wide, depth, big), axis=1)
+    dmax = np.max(np.where(wide, depth, -1), axis=1)
+    return final | (dmin >= dmax)
 
 
 class RegionsRun(SheetsRun):
@@ -333,12 +373,13 @@ class RegionsRun(SheetsRun):
         split_rel = np.where(final, rel * REG_SPLIT_FINAL, rel * REG_SPLIT)
         regular = np.ones(B, bool)
         empty = np.zeros(B, bool)
+        tested = _tested(depth, hi - lo > self.eps, final)
         for (bp, _), st in zip(pb.blocks, state):
             # the first level starts from D itself: as many rounds as the sheet engine's
             # final ones (the sub-boxes stall at the split width well before, usually)
             rounds = 64 if self.levels == 0 else (REG_ROUNDS_FINAL if final.all()
                                                   else REG_ROUNDS)
-            regularity(bp, plo, phi, st, split_rel, rounds)
+            regularity(bp, plo, phi, st, split_rel, rounds, only=tested)
             openb = np.bincount(st.pend_owner, minlength=B) > 0
             tube = np.bincount(st.sh_owner, minlength=B) > 0
             regular &= ~openb
