@@ -24,7 +24,7 @@ from matplotlib.patches import Patch  # noqa: E402
 import intervalws as iw  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-OUT = os.path.join(HERE, "img", "3ppps_reduced_regions.png")
+OUT = os.path.join(HERE, "img", os.environ.get("OUT_NAME", "3ppps_reduced_regions.png"))
 POINT = {"X3": 0.45, "Y1": 0.0, "Z2": 0.025}
 COLOURS = {(0, 0): "#f0f0f0", (1, 1): "#c6dbef", (2, 2): "#6baed6", (3, 3): "#2171b5",
            (4, 4): "#08306b"}
