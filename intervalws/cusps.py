@@ -44,10 +44,10 @@ the cusp set is the same. The bounds of an eliminated unknown become range const
 Kernel size. ``det J``, ``adj J`` and ``h_k`` are expanded polynomials (natural ∩ mean-value
 kernels) unless ``J`` is very sparse (at most ``m`` structural Leibniz terms) and its expanded
 determinant large: then they stay unexpanded sums of products of the entries of ``J``, in
-natural form (the leg-angle 3-RPS, ``models/3rps_legs.toml``: 1,990 kernel lines instead of
-~20,000; the quaternion 3-RPS modes have 18 of 24 terms and generate 11,000-18,000 lines either
-way, whose compilation did not finish in 11 minutes on the shared machine: use the leg-angle
-model). The system is the same; only its printed form changes.
+natural ∩ mean-value form (the leg-angle 3-RPS, ``models/3rps_legs.toml``: 4,829 kernel lines
+instead of ~21,000; the quaternion 3-RPS modes have 18 of 24 terms and generate 11,000-18,000
+lines either way, whose compilation did not finish in 11 minutes on the shared machine: use
+the leg-angle model). The system is the same; only its printed form changes.
 
 Search (slice mode): branch and bound over (free joints x D), exclusion by the generated
 interval kernels, contraction of unknowns an equation holds as ``c u^k + r`` (``k = 1, 2``)
@@ -240,9 +240,8 @@ class CuspSystem:
         m = len(dkp)
         # a very sparse J (at most m structural Leibniz terms, e.g. the leg-angle 3-RPS:
         # 2 of 6) whose expanded det is large keeps det and adj as unexpanded sums of
-        # products of its entries, and the kernels of det, adj and h_k in natural form:
-        # expanding them (and their mean-value gradients) makes kernels of thousands of
-        # lines (3rps_legs: 12,546 lines for h_k, 318 compact). Small expanded determinants
+        # products of its entries: expanding them makes kernels of thousands of lines
+        # (3rps_legs: 12,546 lines for h_k, 1,726 unexpanded). Small expanded determinants
         # (3-RPR: 123 operations) keep the tighter expanded natural-and-mean-value kernels;
         # denser ones (3-RPS quaternions, 18 of 24 terms) too: there the derivatives of
         # the unexpanded products grow larger than the expansion (measured: 6,419 lines).
@@ -309,12 +308,11 @@ class CuspSystem:
             rows = list(self.F) + [self.det] + list(self.tangency)
             jac = list(sympy.Matrix(rows).jacobian(self.unknowns))
             V = self.variables
-            mv = True
             self._kernels = dict(
                 F=IntervalFunction(list(self.F) + [e for _, e in self.eliminated]
                                    + self.projection_rows(), V),
-                D=IntervalFunction([self.det] + list(self.adj), V, mean_value=mv),
-                H=IntervalFunction(list(self.tangency), V, mean_value=mv),
+                D=IntervalFunction([self.det] + list(self.adj), V),
+                H=IntervalFunction(list(self.tangency), V),
                 JAC=IntervalFunction(jac, V, mean_value=False),
                 point=FloatFunction(rows + list(self.adj) + jac, V))
         return self._kernels

@@ -619,3 +619,17 @@ def test_3rps_cusps_each_mode_match_a_leg_angle_solver():
             if om == "OM1" and abs(row["rho2"] - 1.6036) < 0.01 and abs(row["rho3"] - 3) < 0.05:
                 near = True
     assert near        # the cusp where today's assembly-mode path turns (issue 13)
+
+
+def test_plot_cusp_curves_one_collection_per_piece(rpr3_cusps):
+    from matplotlib.figure import Figure
+    from intervalws.plotting import plot_cusp_curves, plot_cusps
+    names = ("rho1", "rho2", "rho3", "x", "y", "alpha")
+    lo = np.array([[1, 1, 1, 0, 0, 0], [2, 1, 1, 0, 0, 0], [20, 20, 20, 0, 0, 0]], float)
+    cur = iw.CuspCurves(names, lo, lo + 1, np.array([0, 0, 1]), True, 0, 3, 0.0, "3rpr",
+                        [(1 / 16, 3, 2)])
+    ax = Figure().add_subplot(projection="3d")
+    art = plot_cusp_curves(cur, ax=ax)
+    assert len(art) == 3 and art[-1].get_texts()[1].get_text() == "piece 2 (1 boxes)"
+    star = plot_cusps(rpr3_cusps, ax=ax)[0]
+    assert len(star.get_offsets()) == len(rpr3_cusps)
