@@ -1,0 +1,263 @@
+"""3-RPS cusps on the slice rho1 = 3 (issue 13), per operation mode, against independent
+solvers.
+
+``iw.cusps`` runs on the leg-angle form of the 3-RPS (``models/3rps_legs.toml``: 3 unknowns,
+both operation modes; its header says why its cusps are those of ``3rps.toml``). Checked here
+without the library's cusp code:
+
+* completeness: multi-start float Newton on the leg-angle cusp system built here with sympy
+  (E = 0, det dE/dth = 0, grad det . adj[:, k] = 0 for k = 1, 2, 3), refined by mpmath at 40
+  digits: every root found in the search box lies in exactly one certified enclosure;
+* each certified cusp, mapped to a pose by tests/oracle_3rps.py (P = centroid, unit quaternion
+  from the platform frame), is in the operation mode it is reported in, and is a cusp of that
+  mode's quaternion model (3rps[OM1] or 3rps[OM2]: the 6 equations in px, py, pz and three
+  quaternion components): mpmath Newton at 40 digits on the determinant-free Whitney system
+  F = 0, A v = 0, w^T A = 0, w^T D^2F[v, v] = 0 (v, w normalised by one component) converges
+  next to it (another formulation and other coordinates than the certified one).
+
+The kernels of the leg-angle cusp system compile once (several minutes on the loaded shared
+machine, 4,829 lines in 5 kernels) and the oracle takes minutes: the test runs with
+INTERVALWS_SLOW=1.
+"""
+import functools
+import itertools
+import os
+
+import mpmath
+import numpy as np
+import pytest
+import sympy
+
+import intervalws as iw
+from oracle_3rps import _legs, _quat
+
+SLOW = os.environ.get("INTERVALWS_SLOW") == "1"
+BOX = {"rho2": (0.25, 5), "rho3": (0.25, 5)}
+CUSP = (1.6036, 3.0)
+
+
+@functools.lru_cache(maxsize=1)
+def _leg_system():
+    """The leg-angle cusp systems (k = 0, 1, 2) and Jacobians in (th1, th2, th3, rho2, rho3),
+    as numpy and mpmath functions (rho1 = 3, g = h = 1)."""
+    t = sympy.symbols("t1:4")
+    r2, r3 = sympy.symbols("r2 r3")
+    rho = (sympy.Integer(3), r2, r3)
+    dirs = ((1, 0), (-sympy.Rational(1, 2), sympy.sqrt(3) / 2),
+            (-sympy.Rational(1, 2), -sympy.sqrt(3) / 2))
+    B = [((1 + rho[i] * sympy.cos(t[i])) * dirs[i][0],
+          (1 + rho[i] * sympy.cos(t[i])) * dirs[i][1], rho[i] * sympy.sin(t[i]))
+         for i in range(3)]
+    d2 = lambda a, b: sum((x - y) ** 2 for x, y in zip(a, b))  # noqa: E731
+    E = [d2(B[0], B[1]) - 3, d2(B[1], B[2]) - 3, d2(B[2], B[0]) - 3]
+    J = sympy.Matrix(E).jacobian(t)
+    det = J.det()
+    adj = J.adjugate()
+    grad = [sympy.diff(det, v) for v in t]
+    X = list(t) + [r2, r3]
+    out = []
+    for k in range(3):
+        G = E + [det, sum(grad[i] * adj[i, k] for i in range(3))]
+        JG = sympy.Matrix(G).jacobian(X)
+        out.append((sympy.lambdify(X, G, "numpy"), sympy.lambdify(X, JG.tolist(), "numpy"),
+                    sympy.lambdify(X, G, "mpmath"), sympy.lambdify(X, JG, "mpmath")))
+    return out, sympy.lambdify(X, list(adj), "mpmath")
+
+
+def leg_cusps_oracle(lo=0.3, hi=4.95, n_th=5, n_rho=5):
+    """Every leg-angle cusp found by multi-start Newton: list of (th1, th2, th3, rho2, rho3)."""
+    systems, fadj = _leg_system()
+    g = np.linspace(-np.pi, np.pi, n_th, endpoint=False) + np.pi / n_th
+    r = np.linspace(lo, hi, n_rho)
+    st = np.array([p for p in itertools.product(g, g, g, r, r)]).T       # (5, N)
+    found, seen = [], []
+    for k, (fG, fJ, mG, mJ) in enumerate(systems):
+        x = st.copy()
+        with np.errstate(all="ignore"):
+            for _ in range(30):
+                G = _batch(fG(*x), x.shape[1])                                # (5, N)
+                Jm = np.moveaxis(_batch(fJ(*x), x.shape[1]), -1, 0)           # (N, 5, 5)
+                ok = np.isfinite(Jm).all(axis=(1, 2)) & (np.abs(np.linalg.det(Jm)) > 1e-12)
+                Jm[~ok] = np.eye(5)
+                step = np.linalg.solve(Jm, np.nan_to_num(G.T)[:, :, None])[:, :, 0]
+                step[~ok] = 0
+                x = x - np.clip(step.T, -0.3, 0.3)
+            G = _batch(fG(*x), x.shape[1])
+        good = np.isfinite(x).all(axis=0) & (np.max(np.abs(G), axis=0) < 1e-10)
+        good &= (x[3] > BOX["rho2"][0]) & (x[3] < BOX["rho2"][1])
+        good &= (x[4] > BOX["rho3"][0]) & (x[4] < BOX["rho3"][1])
+        for p in x[:, good].T:
+            p = p.copy()
+            p[:3] = np.mod(p[:3] + np.pi, 2 * np.pi) - np.pi
+            if any(_same(p, q, 1e-6) for q in seen):
+                continue
+            seen.append(p)
+            with mpmath.workdps(40):
+                v = mpmath.matrix([mpmath.mpf(float(c)) for c in p])
+                try:
+                    for _ in range(8):
+                        v = v - mpmath.lu_solve(mpmath.matrix(mJ(*v)), mpmath.matrix(mG(*v)))
+                except ZeroDivisionError:
+                    continue            # a singular root (not an isolated cusp)
+                if not mpmath.norm(mpmath.matrix(mG(*v))) < mpmath.mpf(10) ** -30:
+                    continue            # a float root that mpmath does not confirm
+                a = np.array([float(c) for c in fadj(*v)]).reshape(3, 3)
+                if np.linalg.norm(a[:, k]) < 1e-8 * (1 + np.abs(a).max()):
+                    continue            # a spurious root of this column: w_k = 0
+                q = np.array([float(c) for c in v])
+            q[:3] = np.mod(q[:3] + np.pi, 2 * np.pi) - np.pi
+            if not any(_same(q, f) for f in found):
+                found.append(q)
+    return found
+
+
+def _batch(values, N):
+    """A lambdified list or matrix of numpy values (some constant) as an array (..., N)."""
+    rows = values.tolist() if hasattr(values, "tolist") else values
+    if rows and isinstance(rows[0], list):
+        return np.array([[np.broadcast_to(np.asarray(e, float), (N,)) for e in r]
+                         for r in rows])
+    return np.array([np.broadcast_to(np.asarray(e, float), (N,)) for e in rows])
+
+
+def _same(p, q, tol=1e-7):
+    d = np.abs(p - q)
+    d[:3] = np.abs(np.mod(p[:3] - q[:3] + np.pi, 2 * np.pi) - np.pi)
+    return bool(np.max(d) < tol)
+
+
+def _pose_and_mode(th, rho2, rho3):
+    """(P, q, mode) of leg angles by tests/oracle_3rps.py (mpmath, 40 digits)."""
+    with mpmath.workdps(40):
+        B = _legs([mpmath.mpf(float(v)) for v in th],
+                  [mpmath.mpf(3), mpmath.mpf(float(rho2)), mpmath.mpf(float(rho3))],
+                  mpmath.mpf(1))
+        P, q = _quat(B, mpmath.mpf(1))
+        if abs(q[0]) < 1e-12:
+            mode = "OM1"
+            if q[3] < 0:
+                q = [-c for c in q]
+        elif abs(q[3]) < 1e-12:
+            mode = "OM2"
+            if q[0] < 0:
+                q = [-c for c in q]
+        else:
+            raise AssertionError(f"leg angles {th} in neither operation mode: q = {q}")
+        return [float(c) for c in P], [float(c) for c in q], mode
+
+
+@functools.lru_cache(maxsize=2)
+def _whitney(mode):
+    """F, A v, w^T A, w^T D^2F[v, v] of 3rps[mode] as lambdified mpmath functions of
+    (rho2, rho3, X, v, w) (X: the mode's 6 pose unknowns)."""
+    m = iw.load_model("3rps").operation_mode(mode)
+    X = list(m.dkp_unknowns)
+    F = [e.xreplace({m.joints[0]: 3}) for e in m.F]
+    A = sympy.Matrix(F).jacobian(X)
+    v = sympy.symbols("v1:7")
+    w = sympy.symbols("w1:7")
+    s = sympy.Symbol("s")
+    shift = {x: x + s * vi for x, vi in zip(X, v)}
+    second = [sympy.diff(e.xreplace(shift), s, 2).subs(s, 0) for e in F]
+    Av = list(A * sympy.Matrix(v))
+    wA = list(sympy.Matrix(w).T * A)
+    cusp = sum(wi * si for wi, si in zip(w, second))
+    args = [m.joints[1], m.joints[2]] + X + list(v) + list(w)
+    return (sympy.lambdify(args, [F, Av, wA, cusp], "mpmath"),
+            sympy.lambdify(args, list(A), "mpmath"), [x.name for x in X])
+
+
+def whitney_newton(mode, rho2, rho3, pose):
+    """mpmath Newton (40 digits) on the square Whitney system of 3rps[mode] from a pose;
+    returns (rho2, rho3, X) at convergence, or None."""
+    f, fA, names = _whitney(mode)
+    with mpmath.workdps(40):
+        x0 = [mpmath.mpf(float(pose[n])) for n in names]
+        A = np.array([float(c) for c in fA(rho2, rho3, *x0)]).reshape(6, 6)
+        U, S, Vt = np.linalg.svd(A)
+        v0, w0 = Vt[-1], U[:, -1]
+        k, l_ = int(np.argmax(np.abs(v0))), int(np.argmax(np.abs(w0)))
+        v0, w0 = v0 / v0[k], w0 / w0[l_]
+        vi = [i for i in range(6) if i != k]
+        wi = [i for i in range(6) if i != l_]
+
+        def unpack(z):
+            v = [mpmath.mpf(1) if i == k else z[8 + vi.index(i)] for i in range(6)]
+            w = [mpmath.mpf(1) if i == l_ else z[13 + wi.index(i)] for i in range(6)]
+            return [z[0], z[1]] + list(z[2:8]) + v + w
+
+        def G(*z):
+            F, Av, wA, cusp = f(*unpack(list(z)))
+            return list(F) + list(Av) + [wA[i] for i in range(6) if i != k] + [cusp]
+
+        z0 = ([mpmath.mpf(float(rho2)), mpmath.mpf(float(rho3))] + x0
+              + [mpmath.mpf(float(v0[i])) for i in vi] + [mpmath.mpf(float(w0[i])) for i in wi])
+        try:
+            z = mpmath.findroot(G, z0, tol=mpmath.mpf(10) ** -60, maxsteps=30)
+        except (ValueError, ZeroDivisionError):
+            return None
+        if max(abs(c) for c in G(*z)) > mpmath.mpf(10) ** -30:
+            return None
+        return [float(z[0]), float(z[1])] + [float(z[i]) for i in range(2, 8)]
+
+
+@pytest.fixture(scope="module")
+def legs_cusps():
+    return iw.cusps(iw.load_model("3rps_legs"), slice={"rho1": 3}, box=BOX, starts=5,
+                    max_boxes=20_000)
+
+
+@pytest.mark.skipif(not SLOW, reason="the 3-RPS leg-angle cusp kernels compile for minutes; "
+                                     "set INTERVALWS_SLOW=1")
+def test_3rps_cusps_per_mode_match_independent_solvers(legs_cusps):
+    res = legs_cusps
+    assert res.complete and len(res) >= 2 and np.all(res.width <= 1e-9)
+    assert res.variables == ("rho1", "rho2", "rho3", "th1", "th2", "th3")
+    # completeness against the multi-start oracle
+    oracle = leg_cusps_oracle()
+    assert oracle
+    cols = [res.variables.index(n) for n in ("th1", "th2", "th3", "rho2", "rho3")]
+    for p in oracle:
+        hits = [i for i in range(len(res))
+                if all(_in(res.lower[i, j], res.upper[i, j], p[c], c < 3)
+                       for c, j in enumerate(cols))]
+        assert len(hits) == 1, p
+    assert len(oracle) == len(res)
+    # each certified cusp: its mode, and a cusp of that mode's quaternion model
+    modes = {"OM1": 0, "OM2": 0}
+    near = False
+    for row in res.mid:
+        d = dict(zip(res.variables, row))
+        P, q, mode = _pose_and_mode([d["th1"], d["th2"], d["th3"]], d["rho2"], d["rho3"])
+        modes[mode] += 1
+        pose = dict(px=P[0], py=P[1], pz=P[2], q1=q[0], q2=q[1], q3=q[2], q4=q[3])
+        z = whitney_newton(mode, d["rho2"], d["rho3"], pose)
+        assert z is not None, (mode, d)
+        assert abs(z[0] - d["rho2"]) < 1e-8 and abs(z[1] - d["rho3"]) < 1e-8
+        if mode == "OM1" and abs(d["rho2"] - CUSP[0]) < 1e-3 and abs(d["rho3"] - CUSP[1]) < 1e-3:
+            near = True
+    assert modes["OM1"] >= 1 and modes["OM2"] >= 1
+    assert near      # the cusp where the assembly-mode path of test_3rps_path turns
+
+
+def _in(lo, hi, v, angle):
+    if not angle:
+        return lo - 1e-12 <= v <= hi + 1e-12
+    k = np.round((0.5 * (lo + hi) - v) / (2 * np.pi))
+    return lo - 1e-12 <= v + 2 * np.pi * k <= hi + 1e-12
+
+
+def test_3rps_legs_model_is_the_3rps():
+    """The leg-angle model's configurations are 3-RPS configurations: at DKP solutions of
+    the independent oracle (rho = (3, 1.9, 3), both modes), the leg angles solve the
+    leg-angle model's equations (40 digits)."""
+    from oracle_3rps import rps3_dkp
+    m = iw.load_model("3rps_legs")
+    f = sympy.lambdify(list(m.pose) + list(m.joints), list(m.F), "mpmath")
+    sols = rps3_dkp((3.0, 1.9, 3.0))
+    assert {s["mode"] for s in sols} == {"OM1", "OM2"}
+    with mpmath.workdps(40):
+        for s in sols:
+            th = [mpmath.mpf(float(v)) for v in s["th"]]
+            assert max(abs(v) for v in f(*th, 3, mpmath.mpf("1.9"), 3)) < 1e-12
+    assert m.periodic == {"th1", "th2", "th3"}
