@@ -65,6 +65,19 @@ def _section(ax, p, pairs, cut_name, cusps):
     ax.set_title(f"section {cut_name} = {v:g}")
 
 
+def _cusp_view(ax, cusps):
+    """The cusp curves' boxes (centres, joint coordinates) in 3-D, with the source's point."""
+    lo, hi, cn = cusps
+    idx = [cn.index(n) for n in ("X3", "Y1", "Z2")]
+    c = 0.5 * lo[:, idx] + 0.5 * hi[:, idx]
+    ax.scatter(c[:, 0], c[:, 1], c[:, 2], s=1, c="black", alpha=0.3)
+    ax.scatter([POINT["X3"]], [POINT["Y1"]], [POINT["Z2"]], c="red", marker="*", s=120)
+    ax.set_xlabel("X3")
+    ax.set_ylabel("Y1")
+    ax.set_zlabel("Z2")
+    ax.set_title(f"cusp curves: {len(c):,} boxes (curve mode)")
+
+
 def main(argv):
     p = iw.Paving.load(argv[0]) if argv else iw.map_joint_space("3ppps_reduced", eps=0.1,
                                                                 progress=True)
@@ -78,9 +91,13 @@ def main(argv):
     for r in regions:
         key = (r.counts[1], r.counts[-1])
         kinds[key] = kinds.get(key, 0) + 1
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5.4), constrained_layout=True)
+    n = 3 if cusps is None else 4
+    fig = plt.figure(figsize=(5 * n, 5.4), constrained_layout=True)
+    axes = [fig.add_subplot(1, n, i + 1) for i in range(3)]
     for ax, name in zip(axes, ("Y1", "Z2", "X3")):
         _section(ax, p, pairs, name, cusps)
+    if cusps is not None:
+        _cusp_view(fig.add_subplot(1, n, 4, projection="3d"), cusps)
     handles = [Patch(color=c, label=f"(n+, n-) = {k}: {kinds.get(k, 0)} regions")
                for k, c in COLOURS.items() if k in kinds]
     handles.append(Patch(color=OPEN, label="uncounted (may meet Sigma)"))

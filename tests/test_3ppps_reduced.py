@@ -6,7 +6,8 @@ the Bezout bound of 8 rotations).
 
 CI maps the box X3 in [0.25, 0.65], Y1 in [-0.2, 0.2], Z2 in [-0.175, 0.225] around the
 source's point (regions with 4, 6 and 8 solutions meet there) at eps 0.05;
-``INTERVALWS_SLOW=1`` maps the whole joint box [-3/2, 3/2]^3 at eps 0.1.
+``INTERVALWS_SLOW=1`` maps X3 in [0, 3/2], Y1, Z2 in [-3/4, 3/4] (out to the end of the
+reachable set) at eps 0.1: 3,413 boxes, counts 0 to 8, 33 basic regions, 49 CPU s warm.
 """
 
 import math
@@ -24,6 +25,7 @@ SLOW = os.environ.get("INTERVALWS_SLOW") == "1"
 H = 0.2
 WINDOW = {"X3": (0.45 - H, 0.45 + H), "Y1": (-H, H), "Z2": (0.025 - H, 0.025 + H)}
 EPS = 0.05
+SLOW_BOX = {"X3": (0.0, 1.5), "Y1": (-0.75, 0.75), "Z2": (-0.75, 0.75)}
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +81,7 @@ def test_reduced_solutions_solve_the_full_3ppps():
 
 @pytest.fixture(scope="module")
 def js(model):
-    box = None if SLOW else WINDOW
+    box = SLOW_BOX if SLOW else WINDOW
     return iw.map_joint_space(model, eps=0.1 if SLOW else EPS, box=box)
 
 
