@@ -106,7 +106,7 @@ def main(argv=None):
         cpu3 = float(sum(q.meta.get("task_cpu_seconds") or q.meta["task_seconds"]))
         print(f"  3-D map {args.map3d}: {q.meta['tasks']} tasks, {len(q)} boxes, "
               f"{cpu3:.1f} s CPU, eps {e3.tolist()}")
-        _estimate(cpu3, cells3, args.eps, "the 3-D map (per eps^3 cell)")
+        _estimate(cpu3, cells3, float(e3[0]), "the 3-D map (per cell, at its eps)")
     return 0
 
 

@@ -94,20 +94,25 @@ def source_curves(ax):
         ax.annotate(f"b={name}", (bv, 2.93), fontsize=6, rotation=90, va="top")
 
 
-def _boxes(ax, lo, hi, count):
+def _boxes(ax, lo, hi, count, pending=None):
     from matplotlib.collections import PolyCollection
     cols = []
-    for c in count:
+    for k, c in enumerate(count):
+        if pending is not None and pending[k]:
+            cols.append("white")
+            continue
         cols.append("0.55" if c < 0 else COLORS.get(int(c), "#31a354"))
     rects = [[(a[0], a[1]), (b[0], a[1]), (b[0], b[1]), (a[0], b[1])] for a, b in zip(lo, hi)]
     ax.add_collection(PolyCollection(rects, facecolors=cols, edgecolors="none"))
 
 
-def _legend(ax, counts):
+def _legend(ax, counts, pending=False):
     from matplotlib.patches import Patch
     h = [Patch(color=COLORS.get(int(c), "#31a354"), label=f"{int(c)} cusps")
          for c in sorted(counts) if c >= 0]
     h.append(Patch(color="0.55", label="undecided"))
+    if pending:
+        h.append(Patch(facecolor="white", edgecolor="k", label="not computed (time limit)"))
     ax.legend(handles=h, loc="upper right", fontsize="small", framealpha=0.9)
 
 
@@ -132,11 +137,13 @@ def draw2d(p):
 
 def draw3d(q):
     from matplotlib.figure import Figure
+    from intervalws.paving import PENDING
     fig = Figure(figsize=(12, 6.4), layout="constrained")
     axs = fig.subplots(2, 4, sharex=True, sharey=True).ravel()
     for ax, r in zip(axs, SLICES):
         sel = (q.lower[:, 2] <= r) & (q.upper[:, 2] >= r)
-        _boxes(ax, q.lower[sel][:, :2], q.upper[sel][:, :2], q.count[sel])
+        _boxes(ax, q.lower[sel][:, :2], q.upper[sel][:, :2], q.count[sel],
+               q.status[sel] == PENDING)
         ax.set_xlim(0.2, 2.5)
         ax.set_ylim(0.1, 3.0)
         ax.set_title(f"rho1 = {r}", fontsize="small")
@@ -144,11 +151,12 @@ def draw3d(q):
         ax.set_xlabel("b")
     for ax in axs[::4]:
         ax.set_ylabel("L2 (= L3)")
-    _legend(axs[0], np.unique(q.count))
+    _legend(axs[-1], np.unique(q.count), pending=bool(np.any(q.status == PENDING)))
     e = q.meta.get("eps_requested")
     share = q.box_volumes()[q.count >= 0].sum() / np.prod(q.box_hi - q.box_lo)
+    done = f"{q.meta.get('tasks_done')} of {q.meta.get('tasks')} tasks"
     fig.suptitle(f"RPR-2PRR design map over (b, L2, rho1), eps {e}: slices rho1 = const "
-                 f"({100 * share:.1f} % of the volume certified)", fontsize="medium")
+                 f"({done}, {100 * share:.1f} % of the volume certified)", fontsize="medium")
     fig.savefig(IMG / "rpr2prr_design_3d_slices.png", dpi=110)
 
 
