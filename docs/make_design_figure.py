@@ -9,7 +9,7 @@
 Run from the repository root::
 
     python docs/make_design_figure.py compute2d out/design2d.npz     # the 2-D map (minutes)
-    python docs/make_design_figure.py compute3d out/design3d.npz [EPS_B,EPS_L2,EPS_RHO1]
+    python docs/make_design_figure.py compute3d out/design3d.npz [EPS_B,EPS_L2,EPS_RHO1]  # hours here
     python docs/make_design_figure.py draw out/design2d.npz out/design3d.npz
 
 (``compute*`` run ``iw.design_map`` on local processes and save the Paving; ``draw`` reads
@@ -24,21 +24,22 @@ IMG = Path(__file__).resolve().parent / "img"
 MODEL = "rpr2prr_design"
 BOX2 = {"b": (0.2, 2.5), "L2": (0.1, 3.0)}
 BOX3 = dict(BOX2, rho1=(0.2, 3.0))
-EPS3 = (0.1, 0.1, 0.1)
+EPS3 = (0.2, 0.2, 0.2)
+GRID3 = (6, 6, 6)            # 216 tasks (the default grid would be one task at eps 0.2)
 COLORS = {0: "#9ecae1", 16: "#d94801"}           # other counts: a colormap
 SLICES = (0.3, 0.6, 0.9, 1.0, 1.2, 1.5, 2.0, 2.8)
 
 
 def compute2d(out):
     import intervalws as iw
-    p = iw.design_map(MODEL, BOX2, slice={"rho1": 1}, eps=0.05, progress=True)
+    p = iw.design_map(MODEL, BOX2, slice={"rho1": 1}, eps=0.05, grid=(23, 4), progress=True)
     p.save(out)
     return p
 
 
 def compute3d(out, eps=EPS3):
     import intervalws as iw
-    p = iw.design_map(MODEL, BOX3, eps=list(eps), progress=True)
+    p = iw.design_map(MODEL, BOX3, eps=list(eps), grid=GRID3, progress=True)
     p.save(out)
     return p
 
