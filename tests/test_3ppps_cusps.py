@@ -5,7 +5,8 @@ of ``tests/oracle_3ppps.py`` (Newton on the cusp conditions of SO(3) -> (X3, Y1,
 local chart of SO(3), no library code), and compared with the four cusp polynomials that
 source 000 prints (slide "Cusp points?", in X3, YI = Y1, Z2).
 
-Findings the tests state:
+Findings the tests state (the curve mode at HEAD b9ae3bd: 13,788 boxes in 6 pieces,
+complete, 850 s at load 10 with the kernels compiled once):
 * every oracle cusp lies in the certified enclosure (both quaternions q and -q);
 * each of the four source polynomials has an interval enclosure containing 0 over every
   box of the enclosure, and vanishes (to rounding) at every oracle cusp: all four vanish
@@ -112,7 +113,7 @@ def test_source_polynomials_vanish_on_the_cusp_set(curves, oracle_cusps):
     lo, hi = curves.joint_boxes(JOINTS)
     for i in range(4):
         for a, b in zip(lo, hi):
-            v = ivf(*[mpmath.iv.mpf([float(x), float(y)]) for x, y in zip(a, b)])
+            v = ivf[i](*[mpmath.iv.mpf([float(x), float(y)]) for x, y in zip(a, b)])
             assert v.a <= 0 <= v.b, (i, a, b, v)
         for q, _ in oracle_cusps:
             assert abs(f[i](*q)) <= 1e-9 * size[i](*q), (i, q, f[i](*q))
