@@ -430,14 +430,14 @@ def _next(ac, timeout):
 # public
 # ----------------------------------------------------------------------------------------
 
-def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, client=None,
+def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.05, client=None,
                processes=None, time_limit=None, resume=None, progress=False, grid=None,
                method="regions", _fault_marker=None):
     """Certified map of a quantity over a box of design parameters.
 
     Parameters
     ----------
-    model : Model or str
+    model : Model or str (may be omitted with ``resume=``: the map keeps its model)
     design : dict name -> (lo, hi): model parameters (or joints: a joint given a range is a
         design coordinate too, e.g. rho1) and their ranges
     slice : dict joint -> value, the joints fixed (the others, two for "cusps", are free)
@@ -479,6 +479,8 @@ def design_map(model, design=None, *, slice=None, quantity="cusps", eps=0.05, cl
         model, design = st["model_file"], {k: tuple(v) for k, v in st["design"].items()}
         slice, quantity, eps, grid = st["slice"], st["quantity"], st["eps"], st["grid"]
         method = st.get("method", "sheets")
+    if model is None:
+        raise InputError("design_map needs a model (or resume=, an incomplete design map)")
     model = as_model(model)
     if method not in METHODS:
         raise InputError(f"method must be one of {list(METHODS)}, got {method!r}")

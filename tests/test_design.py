@@ -23,6 +23,7 @@ import pytest
 
 import intervalws as iw
 from intervalws.design import design_map, task_results
+from intervalws.errors import InputError
 
 SLOW = os.environ.get("INTERVALWS_SLOW", "") not in ("", "0")
 MODEL = "rpr2prr_design"
@@ -282,6 +283,11 @@ def test_resume_from_saved_file(tmp_path):
     q = design_map(None, resume=iw.Paving.load(str(tmp_path / "part.npz")), processes=1)
     assert q.complete
     _same(full, q)
+    # the model may be omitted on resume (the saved map names it); without both: one error
+    r = design_map(resume=iw.Paving.load(str(tmp_path / "part.npz")), processes=1)
+    _same(full, r)
+    with pytest.raises(InputError, match="needs a model"):
+        design_map(design=box)
 
 
 def _agree_at_random_designs(p, n, seed, grid=1024):
