@@ -135,17 +135,18 @@ def rps3_dkp(rho, g=1.0, h=1.0, starts=6, dps=40, tol=1e-25):
         for xf, x in found:
             B = _legs(x, rr, G)
             P, q = _quat(B, H)
-            if abs(q[0]) < 1e-20:
-                mode = "OM1"
-                if q[3] < 0:
-                    q = [-v for v in q]
-            elif abs(q[3]) < 1e-20:
-                mode = "OM2"
-                if q[0] < 0:
-                    q = [-v for v in q]
-            else:
-                raise AssertionError(f"3-RPS assembly in neither operation mode: q = {q}")
+            mode, q = operation_mode(q, 1e-20, "3-RPS assembly")
             out.append(dict(th=xf, P=[float(v) for v in P], q=[float(v) for v in q],
                             mode=mode))
     # distinctness: angles at least 1e-6 apart (checked above); no two equal poses
     return out
+
+
+def operation_mode(q, tol, what):
+    """("OM1" if q0 = 0, "OM2" if q3 = 0, within ``tol``) and q with the sign that makes
+    the other end component nonnegative; AssertionError when q is in neither mode."""
+    if abs(q[0]) < tol:
+        return "OM1", ([-v for v in q] if q[3] < 0 else q)
+    if abs(q[3]) < tol:
+        return "OM2", ([-v for v in q] if q[0] < 0 else q)
+    raise AssertionError(f"{what} in neither operation mode: q = {q}")

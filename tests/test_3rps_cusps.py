@@ -30,7 +30,7 @@ import pytest
 import sympy
 
 import intervalws as iw
-from oracle_3rps import _legs, _quat
+from oracle_3rps import _legs, _quat, operation_mode
 
 SLOW = os.environ.get("INTERVALWS_SLOW") == "1"
 BOX = {"rho2": (0.25, 5), "rho3": (0.25, 5)}
@@ -134,16 +134,7 @@ def _pose_and_mode(th, rho2, rho3):
                   [mpmath.mpf(3), mpmath.mpf(float(rho2)), mpmath.mpf(float(rho3))],
                   mpmath.mpf(1))
         P, q = _quat(B, mpmath.mpf(1))
-        if abs(q[0]) < 1e-12:
-            mode = "OM1"
-            if q[3] < 0:
-                q = [-c for c in q]
-        elif abs(q[3]) < 1e-12:
-            mode = "OM2"
-            if q[0] < 0:
-                q = [-c for c in q]
-        else:
-            raise AssertionError(f"leg angles {th} in neither operation mode: q = {q}")
+        mode, q = operation_mode(q, 1e-12, f"leg angles {th}")
         return [float(c) for c in P], [float(c) for c in q], mode
 
 
