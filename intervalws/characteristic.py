@@ -10,26 +10,72 @@ at ``eps``). Nothing is claimed about a single box.
   projection ``proj_q {F = 0, det A = 0}`` (the curves where the DKP count changes);
 * ``characteristic``: boxes of (free joints x D) covering ``{F = 0, q in projection}``, i.e.
   ``g^-1(g(singular set))``: the configurations sharing their joint values with a singular
-  one. For an aspect WA whose boundary is singular, the characteristic surface
-  ``g^-1(g(boundary of WA)) ∩ WA`` is contained in it (for every aspect at once: the boxes are
-  not split per aspect). Boundaries made by joint limits or by faces of the pose box are not
-  included (their images are faces of the joint box or of D).
+  one, for both signs of det A at once.
+
+Per aspect (per sign of det A)
+------------------------------
+An aspect WA is a connected component of ``{F = 0, det A != 0}`` in (free joints x D); det A
+has one sign s on it, and its boundary (inside the domain) is singular. Hence the
+characteristic surface of WA,
+
+    g^-1(g(boundary of WA)) ∩ WA  ⊂  C_s = {F = 0, q in g(singular set), sign det A = s}.
+
+``surface(s)`` returns boxes covering ``C_s`` (so the characteristic surface of **every**
+aspect of sign s): the characteristic boxes on which det A is not proven of sign ``-s``.
+det A (the model's ``det A``, the determinant of ``dF/d(pose, passive)``) is enclosed on each
+box by the generated interval kernel; a box where the enclosure holds 0 is bisected up to
+``sign_splits`` times (the halves filtered again by F and the projection) and a box still
+undecided goes to **both** signs (``split_sign`` 0). A box whose det A enclosure is
+``>= 0`` holds no configuration of sign -1 (points with det A = 0 are singular: in no
+aspect). For a robot whose aspects are one per sign (the 3-RPR: two aspects, whose common
+boundary is the singular set), ``C_s`` is exactly the characteristic surface of the aspect of
+sign s; with several aspects of one sign, ``C_s`` covers the union of their surfaces (not
+split further). Boundaries made by joint limits or by faces of D are not included (their
+images are faces of the joint box or of D).
+
+After the linear elimination of :mod:`intervalws.cusps` the kernels hold ``det J`` of the
+reduced system, ``det A = c det J`` with a nonzero constant c; the sign of c is read once
+with mpmath at two random points (``det_sign_factor``; 0, every box undecided, if that
+fails).
+
+Spaces: ``surface(s, "configuration")`` over ``variables`` (free joints, then the DKP
+unknowns left after the elimination); ``"joint"``: the same boxes projected to the free
+joints (inside the joint boxes of ``projection``'s neighbourhood: the image of the
+characteristic surface is ``g(boundary of WA)``); ``"workspace"``: projected to the pose
+coordinates (``pose``; an eliminated pose coordinate by the interval enclosure of its
+explicit expression on the box): an outer enclosure of the characteristic surfaces in the
+workspace. ``paving(s, space)`` gives them as pavings that :mod:`intervalws.plotting` draws
+(``plot_characteristic``).
+
+Basic components are the aspects minus their characteristic surfaces. Relation to the
+basic regions of a regions map (:func:`intervalws.uniqueness.basic_regions`): a basic region
+R is connected and disjoint from the singularity projection, and the count of each sign is
+constant on it (``n_s(R)``), so the configurations of sign s above R form a finite covering
+of R; it has between 1 and ``n_s(R)`` components (``n_s(R)`` sheets homeomorphic to R when R
+is simply connected), each inside one basic component of sign s (it is connected, in an
+aspect of sign s, and disjoint from ``g^-1(g(singular set))``).
 
 From a joint-space :class:`~intervalws.paving.Paving` (``map_joint_space``), ``projection``
 is the set of boxes without a certified count: a certified count is built from Krawczyk
-sheets, on which det A cannot vanish, so those boxes hold no singular value.
+sheets, on which det A cannot vanish, so those boxes hold no singular value (no per-sign
+split: ``surface`` needs a model).
 """
 
+import random
 import time
 
+import mpmath
 import numpy as np
+import sympy
 
 from .cuspboxes import Evaluator, box_filter, search_domain, split_scale
 from .cusps import CuspSystem
 from .errors import InputError
 from .sheets import bisect_widest
 
-__all__ = ["characteristic_surfaces", "CharacteristicSets"]
+__all__ = ["characteristic_surfaces", "CharacteristicSets", "det_sign_factor"]
+
+SPACES = ("configuration", "joint", "workspace")
 
 
 class CharacteristicSets:
@@ -37,17 +83,30 @@ class CharacteristicSets:
     ``characteristic_lower/upper`` over ``variables`` (free joints, then the DKP unknowns left
     after the linear elimination), ``projection_lower/upper`` over ``joints`` (the free
     joints). ``complete`` False when ``max_boxes`` stopped a paving (its pending boxes are
-    kept, so the enclosure stays sound)."""
+    kept, so the enclosure stays sound).
+
+    Per sign of det A (from a model): ``split_lower/upper`` (K, n) over ``variables``, the
+    characteristic boxes after the sign splits, ``split_sign`` (K,) int8: +1 (det A proven
+    >= 0 on the box), -1 (proven <= 0), 0 (undecided: in both signs' sets);
+    ``split_pose_lower/upper`` (K, len(pose)) their enclosures in the pose coordinates
+    ``pose``. :meth:`surface` and :meth:`paving` select one sign and one space."""
 
     def __init__(self, variables, joints, singular, projection, characteristic, complete,
-                 seconds):
+                 seconds, split=None, pose=()):
         self.variables = tuple(variables)
         self.joints = tuple(joints)
+        self.pose = tuple(pose)
         self.singular_lower, self.singular_upper = singular
         self.projection_lower, self.projection_upper = projection
         self.characteristic_lower, self.characteristic_upper = characteristic
         self.complete = bool(complete)
         self.seconds = float(seconds)
+        if split is None:
+            self.split_lower = self.split_upper = self.split_sign = None
+            self.split_pose_lower = self.split_pose_upper = None
+        else:
+            (self.split_lower, self.split_upper, self.split_sign, self.split_pose_lower,
+             self.split_pose_upper) = split
 
     def projection_paving(self):
         """The projection boxes as a :class:`~intervalws.paving.Paving` (for plotting);
@@ -56,10 +115,47 @@ class CharacteristicSets:
         return Paving.from_boxes(self.projection_lower, self.projection_upper,
                                  variables=list(self.joints))
 
+    def surface(self, sign, space="configuration"):
+        """(lower, upper) boxes covering the characteristic surfaces of the aspects where
+        det A has sign ``sign`` (+1 or -1), in ``space``: "configuration" (over
+        ``variables``), "joint" (``joints``) or "workspace" (``pose``). The boxes of an
+        undecided sign are included for both signs."""
+        if self.split_sign is None:
+            raise InputError("no per-sign split: characteristic_surfaces needs a model "
+                             "(a joint-space paving gives the projection only)")
+        if sign not in (1, -1):
+            raise InputError(f"sign: expected +1 or -1, got {sign!r}")
+        if space not in SPACES:
+            raise InputError(f"space: expected one of {SPACES}, got {space!r}")
+        sel = (self.split_sign == sign) | (self.split_sign == 0)
+        if space == "workspace":
+            return self.split_pose_lower[sel], self.split_pose_upper[sel]
+        nf = len(self.joints) if space == "joint" else len(self.variables)
+        return self.split_lower[sel, :nf], self.split_upper[sel, :nf]
+
+    def paving(self, sign, space="workspace"):
+        """:meth:`surface` as a :class:`~intervalws.paving.Paving` (overlapping boxes kept;
+        status INSIDE for a sign-certified box, UNDECIDED for a box of undecided sign)."""
+        from .paving import INSIDE, UNDECIDED, Paving
+        lo, hi = self.surface(sign, space)
+        names = {"workspace": self.pose, "joint": self.joints}.get(space, self.variables)
+        if not len(lo):
+            raise InputError(f"the enclosure of sign {sign:+d} is empty: no characteristic "
+                             "surface of that sign in the domain")
+        sel = (self.split_sign == sign) | (self.split_sign == 0)
+        status = np.where(self.split_sign[sel] == 0, UNDECIDED, INSIDE)
+        flat = ~(lo < hi)
+        hi = np.where(flat, np.nextafter(hi, np.inf), hi)   # from_boxes needs lo < hi
+        return Paving.from_boxes(lo, hi, status=status, variables=list(names))
+
     def __repr__(self):
+        split = ("" if self.split_sign is None else
+                 f", per sign +{int(np.sum(self.split_sign >= 0))} / "
+                 f"-{int(np.sum(self.split_sign <= 0))} ({int(np.sum(self.split_sign == 0))}"
+                 " undecided)")
         return (f"<CharacteristicSets: {len(self.singular_lower)} singular, "
                 f"{len(self.projection_lower)} projection, {len(self.characteristic_lower)} "
-                f"characteristic boxes, complete={self.complete}>")
+                f"characteristic boxes{split}, complete={self.complete}>")
 
 
 class _Occupancy:
@@ -124,8 +220,97 @@ def _pave(ev, dlo, dhi, scale, eps, max_boxes, keep_fn):
     return klo, khi, complete
 
 
+def det_sign_factor(system, tries=8, seed=0):
+    """The sign of c in ``det A = c det J`` (J the Jacobian of the reduced system of a
+    :class:`~intervalws.cusps.CuspSystem`; c is a nonzero constant, see
+    :mod:`intervalws.cusps`): +1 without elimination (J is A); otherwise both determinants
+    are evaluated with mpmath at 50 digits at random rational points (the eliminated unknowns
+    at their explicit values) until two points give ratios of the same sign, agreeing to
+    1e-30 relative, with both determinants above 1e-20 in magnitude. Returns 0 when no such
+    pair is found (then every box is left of undecided sign)."""
+    if not system.eliminated:
+        return 1
+    model = system.model
+    rng = random.Random(seed)
+    ratios = []
+    with mpmath.workdps(50):
+        for _ in range(tries):
+            vals = {v: sympy.Rational(rng.randint(-900, 900), 577) for v in system.variables}
+            for u, expr in system.eliminated:
+                vals[u] = expr.xreplace(vals)
+            try:
+                a = mpmath.det(mpmath.matrix(
+                    [[mpmath.mpf(sympy.N(e.xreplace(vals), 60)) for e in row]
+                     for row in model.A.tolist()]))
+                j = mpmath.det(mpmath.matrix(
+                    [[mpmath.mpf(sympy.N(e.xreplace(vals), 60)) for e in row]
+                     for row in system.J.tolist()]))
+            except (TypeError, ValueError, ZeroDivisionError):
+                continue
+            if abs(a) > 1e-20 and abs(j) > 1e-20:
+                ratios.append(a / j)
+            if len(ratios) == 2:
+                r0, r1 = ratios
+                if r0 * r1 > 0 and abs(r0 - r1) <= 1e-30 * abs(r0):
+                    return 1 if r0 > 0 else -1
+                return 0
+    return 0
+
+
+def _sign_codes(ev, lo, hi, factor):
+    """(N,) int8: +1 where the model's det A is proven >= 0 on the box (columns), -1 where
+    proven <= 0, 0 otherwise (also where a domain flag is raised or factor is 0)."""
+    dlo, dhi, flag = ev.run("D", lo, hi)
+    code = np.zeros(lo.shape[1], dtype=np.int8)
+    ok = (flag == 0) & (factor != 0)
+    pos, neg = ok & (dlo[0] >= 0) & ~(dhi[0] <= 0), ok & (dhi[0] <= 0) & ~(dlo[0] >= 0)
+    code[pos], code[neg] = 1, -1
+    return code * np.int8(factor if factor else 1)
+
+
+def _split_by_sign(ev, lo, hi, nf, occ, factor, scale, splits):
+    """The characteristic boxes (rows) with a det A sign each: boxes of undecided sign are
+    bisected (widest scaled side) up to ``splits`` times; each half is filtered again (F,
+    projection occupancy) as the paving did, and what stays undecided gets sign 0."""
+    L, H = lo.T.copy(), hi.T.copy()
+    out = []
+    for r in range(splits + 1):
+        code = _sign_codes(ev, L, H, factor) if L.shape[1] else np.zeros(0, np.int8)
+        und = code == 0
+        out.append((L[:, ~und], H[:, ~und], code[~und]))
+        L, H = L[:, und], H[:, und]
+        if r == splits or not L.shape[1]:
+            break
+        L, H = bisect_widest(L, H, scale)
+        L, H, _, _ = box_filter(ev, L, H, det=False)
+        keep = occ.meets(L[:nf].T, H[:nf].T)
+        L, H = L[:, keep], H[:, keep]
+    out.append((L, H, np.zeros(L.shape[1], np.int8)))
+    return (np.hstack([o[0] for o in out]).T.copy(), np.hstack([o[1] for o in out]).T.copy(),
+            np.concatenate([o[2] for o in out]))
+
+
+def _pose_boxes(ev, lo, hi):
+    """Enclosures (N, len(pose)) of the pose coordinates on the boxes (rows): a DKP unknown
+    by its side, an eliminated one by the interval kernel of its explicit expression."""
+    s = ev.s
+    names = [u.name for u in s.unknowns]
+    elim = [u.name for u, _ in s.eliminated]
+    plo = np.empty((lo.shape[0], len(s.model.pose_names)))
+    phi = np.empty_like(plo)
+    if any(p in elim for p in s.model.pose_names) and lo.shape[0]:
+        flo, fhi, _ = ev.run("F", lo.T.copy(), hi.T.copy())
+    for c, p in enumerate(s.model.pose_names):
+        if p in names:
+            plo[:, c], phi[:, c] = lo[:, names.index(p)], hi[:, names.index(p)]
+        elif lo.shape[0]:
+            row = s.m + elim.index(p)
+            plo[:, c], phi[:, c] = flo[row], fhi[row]
+    return plo, phi
+
+
 def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
-                            max_boxes=2_000_000):
+                            max_boxes=2_000_000, sign_splits=3):
     """Enclosures of the singularity projections and characteristic surfaces.
 
     Parameters
@@ -136,6 +321,8 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
     box : dict name -> (lower, upper), search domain (model input)
     eps : float, relative to the domain: boxes not excluded at this width are kept
     max_boxes : int, limit per paving
+    sign_splits : int, bisections of a characteristic box whose det A sign is undecided
+        (model input; see the module docstring)
 
     Returns
     -------
@@ -148,6 +335,9 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
     ...                                eps=1 / 16)
     >>> c.joints, len(c.projection_lower) > 0
     (('rho2', 'rho3'), True)
+    >>> lo, hi = c.surface(+1, "workspace")          # det A > 0: boxes over (x, y, alpha)
+    >>> c.pose, lo.shape[1]
+    (('x', 'y', 'alpha'), 3)
     """
     from .paving import Paving
     t0 = time.perf_counter()
@@ -163,6 +353,8 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
                         f"{type(model).__name__}")
     if not (isinstance(eps, (int, float)) and eps > 0):
         raise InputError(f"eps: expected a positive number, got {eps!r}")
+    if isinstance(sign_splits, bool) or not isinstance(sign_splits, int) or sign_splits < 0:
+        raise InputError(f"sign_splits: expected an integer >= 0, got {sign_splits!r}")
     system = CuspSystem(model, slice)
     ev = Evaluator(system)
     dlo, dhi, _ = search_domain(system, box)
@@ -175,6 +367,9 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
 
     slo, shi, c1 = _pave(ev, dlo, dhi, scale, eps, max_boxes, singular)
     plo, phi = slo[:, :nf], shi[:, :nf]
+    n = len(dlo)
+    empty = np.zeros((0, n))
+    clo, chi, c2, split = empty, empty, True, (empty, empty, np.zeros(0, np.int8))
     if len(plo):
         occ = _Occupancy(plo, phi, dlo[:nf], dhi[:nf])
 
@@ -184,8 +379,10 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
             return lo[:, keep], hi[:, keep]
 
         clo, chi, c2 = _pave(ev, dlo, dhi, scale, eps, max_boxes, charac)
-    else:
-        clo, chi, c2 = np.zeros((0, len(dlo))), np.zeros((0, len(dlo))), True
+        split = _split_by_sign(ev, clo, chi, nf, occ, det_sign_factor(system), scale,
+                               sign_splits)
     names = [u.name for u in system.unknowns]
     return CharacteristicSets(names, names[:nf], (slo, shi), (plo, phi), (clo, chi),
-                              c1 and c2, time.perf_counter() - t0)
+                              c1 and c2, time.perf_counter() - t0,
+                              split=split + _pose_boxes(ev, split[0], split[1]),
+                              pose=model.pose_names)

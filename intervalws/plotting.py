@@ -35,13 +35,13 @@ from .plotting_base import (PALETTE, PALETTE_LABELS, STATUS_COLORS, STATUS_LABEL
                             plane_coords, problem_word, rectangles, section_title,
                             solutions_label, units_of)
 from .plotting_views import (plot_boxes_3d, plot_accuracy_map, plot_cusps,  # noqa: F401
-                             plot_cusp_curves)
+                             plot_cusp_curves, plot_characteristic)
 
 __all__ = ["plot_paving", "plot_boxes_3d", "plot_singular_curve", "plot_volumes",
            "plot_det_sign", "plot_geometry", "det_sign_classes", "PALETTE", "PALETTE_LABELS",
            "count_color", "STATUS_COLORS", "section_mask", "new_axes", "add_legend",
            "volume_rows", "axis_label", "plot_accuracy_map", "plot_cusps", "platform_points",
-           "reference_pose", "plot_cusp_curves"]
+           "reference_pose", "plot_cusp_curves", "plot_characteristic"]
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,17 +1,19 @@
 """Figures beyond the 2-D box drawings of :mod:`intervalws.plotting`: the 3-D view of a
 3-D paving, accuracy and condition-number maps (:mod:`intervalws.accuracy`), certified cusp
-points (:func:`intervalws.cusps`). An optional layer; ``intervalws.plotting`` re-exports
+points (:func:`intervalws.cusps`), characteristic surfaces per det A sign
+(:func:`intervalws.characteristic_surfaces`). An optional layer; ``intervalws.plotting`` re-exports
 every public name, so ``from intervalws.plotting import plot_boxes_3d`` keeps working.
 """
 
 import numpy as np
 
 from .boxes import UNDECIDED
-from .plotting_base import (STATUS_LABELS, STATUS_ORDER, UNDECIDED_COLOR, SINGULAR_COLOR,
-                            axis_label, box_classes, legend_right, new_axes, problem_word,
-                            rectangles, units_of)
+from .plotting_base import (PALETTE, STATUS_LABELS, STATUS_ORDER, UNDECIDED_COLOR,
+                            SINGULAR_COLOR, axis_label, box_classes, draw_class, legend_right,
+                            new_axes, problem_word, rectangles, units_of)
 
-__all__ = ["plot_boxes_3d", "plot_accuracy_map", "plot_cusps", "plot_cusp_curves"]
+__all__ = ["plot_boxes_3d", "plot_accuracy_map", "plot_cusps", "plot_cusp_curves",
+           "plot_characteristic"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -460,3 +462,100 @@ def plot_cusp_curves(curves, ax=None, joints=None, alpha=0.9, max_boxes=20000, l
         artists.append(ax.legend(handles=handles, loc="upper left", fontsize="small",
                                  title="cusp curves (enclosure)", title_fontsize="small"))
     return artists
+
+
+# --------------------------------------------------------------------------------------------
+# characteristic surfaces per det A sign (intervalws.characteristic)
+# --------------------------------------------------------------------------------------------
+
+_SIGN_STYLE = {1: ("detA+", "det A > 0"), -1: ("detA-", "det A < 0")}
+
+
+def plot_characteristic(char, ax=None, space="joint", sign=None, coords=None, alpha=0.6,
+                        legend=True, max_boxes=20000):
+    """Draw the enclosures of the characteristic surfaces of each det A sign
+    (:func:`intervalws.characteristic_surfaces`, per-sign split) in the joint space, the
+    workspace or the configuration space.
+
+    The union of the boxes of one colour plus the black boxes (det A sign undecided: they
+    belong to both signs' sets) covers the characteristic surfaces of every aspect of that
+    sign (:meth:`CharacteristicSets.surface`); boxes are projected to the drawn coordinates
+    and may overlap.
+
+    Parameters
+    ----------
+    char : CharacteristicSets (from a model)
+    ax : matplotlib Axes, optional; a 3-D axes (``projection="3d"``) draws three coordinates
+    space : "joint", "workspace" or "configuration"
+    sign : +1, -1 or None (both)
+    coords : the drawn coordinates of that space (default its first two, or three on 3-D)
+    alpha : face opacity (overlapping boxes of the two signs stay visible)
+    legend, max_boxes : a legend outside the axes; at most this many boxes per class
+
+    Returns
+    -------
+    list of artists (the collections, then the legend).
+    """
+    names = {"joint": char.joints, "workspace": char.pose}.get(space, char.variables)
+    three = getattr(ax, "name", "") == "3d"
+    coords = list(coords or names[:3 if three else 2])
+    idx = [names.index(c) for c in coords]
+    if ax is None:
+        ax = new_axes()
+    classes = []
+    for s in ((1, -1) if sign is None else (sign,)):
+        lo, hi = char.surface(s, space)
+        own = char.split_sign[(char.split_sign == s) | (char.split_sign == 0)] == s
+        key, text = _SIGN_STYLE[s]
+        classes.append((lo[own], hi[own], PALETTE[key],
+                        f"characteristic surface, aspects with {text} ({own.sum()} boxes)"))
+        und = (lo[~own], hi[~own])
+    classes.append((*und, PALETTE["detA0"], f"det A sign undecided: both ({len(und[0])} boxes)"))
+    artists, handles = [], []
+    for z, (lo, hi, color, label) in enumerate(classes):
+        lo, hi = lo[:max_boxes][:, idx], hi[:max_boxes][:, idx]
+        if three:
+            art, patch = _draw_boxes_3d(ax, lo, hi, color, alpha, label)
+        else:
+            art, patch = draw_class(ax, lo, hi, _rgba(color, alpha), label, False, z)
+        artists.append(art)
+        handles.append(patch)
+    _characteristic_axes(ax, char, space, coords, three)
+    if legend:
+        artists.append(legend_right(ax, handles, "characteristic (outer enclosure)")
+                       if not three else ax.legend(handles=handles, loc="upper left",
+                                                   fontsize="small"))
+    return artists
+
+
+def _rgba(color, alpha):
+    from matplotlib.colors import to_rgba
+    return to_rgba(color, alpha)
+
+
+def _draw_boxes_3d(ax, lo, hi, color, alpha, label):
+    from matplotlib.patches import Patch
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    box, face = _visible_faces(lo, hi)
+    pc = Poly3DCollection(_face_polygons(lo, hi, box, face), facecolors=[_rgba(color, alpha)],
+                          edgecolors="none", label=label)
+    ax.add_collection3d(pc)
+    return pc, Patch(facecolor=_rgba(color, alpha), edgecolor="#888888", linewidth=0.5,
+                     label=label)
+
+
+def _characteristic_axes(ax, char, space, coords, three):
+    """Labels and limits from every split box of the space (both signs)."""
+    names = {"joint": char.joints, "workspace": char.pose}.get(space, char.variables)
+    if space == "workspace":
+        lo, hi = char.split_pose_lower, char.split_pose_upper
+    else:
+        lo, hi = char.split_lower, char.split_upper
+    setters = [(ax.set_xlabel, ax.set_xlim), (ax.set_ylabel, ax.set_ylim)]
+    if three:
+        setters.append((ax.set_zlabel, ax.set_zlim))
+    for (setlab, setlim), c in zip(setters, coords):
+        j = names.index(c)
+        setlab(c)
+        if len(lo):
+            setlim(lo[:, j].min(), hi[:, j].max())
