@@ -18,7 +18,7 @@ from .connectivity import components
 from .aspects import aspects, sheet_graph
 from .uniqueness import basic_regions, uniqueness_domains
 from .trajectory import check_trajectory, TrajectoryResult
-from .assembly import find_assembly_mode_path, AssemblyPath
+from .assembly import find_assembly_mode_path, certify_assembly_mode_path, AssemblyPath
 from .report import report
 from .setinv import pave_set, SetPaving
 from .cusps import cusps, cusp_system, CuspResult, CuspCurves
@@ -34,7 +34,7 @@ __all__ = [
     "ModelError", "InputError", "Model", "load_model", "list_models", "Paving", "INSIDE", "OUTSIDE",
     "UNDECIDED", "PENDING", "map_workspace", "map_joint_space", "resume", "components",
     "aspects", "basic_regions", "uniqueness_domains", "sheet_graph", "check_trajectory",
-    "TrajectoryResult", "find_assembly_mode_path", "AssemblyPath", "report", "pave_set", "SetPaving", "export",
+    "TrajectoryResult", "find_assembly_mode_path", "certify_assembly_mode_path", "AssemblyPath", "report", "pave_set", "SetPaving", "export",
     "solve_dkp", "solve_ikp", "PointSolutions",
     "accuracy", "AccuracyResult", "AccuracyMap", "condition_map", "ConditionMap",
     "cusps", "cusp_system", "CuspResult", "CuspCurves", "characteristic_surfaces",

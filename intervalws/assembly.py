@@ -55,7 +55,8 @@ from .solve import UNIQUE
 
 from .solve_kernels import disjoint_mod, inside_mod
 
-__all__ = ["AssemblyPath", "DKPSolution", "find_assembly_mode_path"]
+__all__ = ["AssemblyPath", "DKPSolution", "find_assembly_mode_path",
+           "certify_assembly_mode_path"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -133,8 +134,9 @@ class AssemblyPath:
         if not self.found:
             return f"<AssemblyPath not found: {self.reason}>"
         cert = "certified" if self.certified else "NOT certified"
+        chain = "given polyline" if self.sheets is None else f"{len(self.sheets)} sheets"
         return (f"<AssemblyPath {cert}: det A {'+' if self.sign > 0 else '-'}, "
-                f"{len(self.sheets)} sheets, {len(self.polyline) - 1} segments; "
+                f"{chain}, {len(self.polyline) - 1} segments; "
                 f"{self.reason}>")
 
 
@@ -234,12 +236,15 @@ class _Point:
         x, ok, _ = self.kin.problem.newton(self.d, np.asarray(u, float)[:, None])
         return x[:, 0], bool(ok[0])
 
-    def certify(self, x):
-        """(C, K, sign) for the float root x, or None."""
+    def certify(self, x, cover=None):
+        """(C, K, sign) for the float root x, or None; ``cover`` (lo, hi): a box C must
+        contain (the end enclosure of a path, to identify its solution)."""
         pb = self.kin.problem
         for r in (1e-9, 1e-7, 1e-5, 1e-3):
             rad = r * self.scale
             clo, chi = x - rad, x + rad
+            if cover is not None:
+                clo, chi = np.minimum(clo, cover[0] - rad), np.maximum(chi, cover[1] + rad)
             st, klo, khi = pb.test(self.dlo, self.dhi, clo[:, None], chi[:, None])
             if st[0] == UNIQUE:
                 klo, khi = klo[:, 0], khi[:, 0]
@@ -280,8 +285,8 @@ class _Point:
             raise ValueError(f"{what} {fmt(x)} lies outside the model's pose box")
         return self._make(x, what)
 
-    def _make(self, x, what):
-        cert = self.certify(x)
+    def _make(self, x, what, cover=None):
+        cert = self.certify(x, cover)
         if cert is None or cert[2] == 0:
             raise ValueError(f"{what}: the solution at the joint point could not be "
                              f"certified (det A may vanish there: a singular configuration)")
@@ -408,14 +413,33 @@ def _certify(model, point, names, poly, start, goal, tol, max_pieces):
         k_prev = end
     end = k_prev if ok_all else None
     if ok_all:
-        if not _inside(*end, *goal.region, point.periodic):
-            ok_all, reason = False, "the end enclosure is not inside the goal's region"
-        elif not _disjoint(*end, *start.region, point.periodic):
-            ok_all, reason = False, "the end enclosure is not disjoint from the start's region"
-        else:
-            reason = ("certified: every segment singularity-free on one branch, end "
-                      "configuration proved to be the goal solution")
-    return ok_all, reason, segments, proofs, end
+        ok_all, reason, goal = _identify_end(point, end, start, goal)
+    return ok_all, reason, segments, proofs, end, goal
+
+
+def _identify_end(point, end, start, goal):
+    """(ok, reason, goal): the end enclosure proved to be ``goal``'s solution (or, with
+    ``goal`` None, a DKPSolution certified around it: a region holding exactly one solution
+    at the joint point contains the end enclosure) and disjoint from the start's region."""
+    if goal is None:
+        x, ok = point.newton(0.5 * end[0] + 0.5 * end[1])
+        try:
+            if not ok:
+                raise ValueError("Newton failed")
+            goal = point._make(point.wrap(x), "end", cover=end)
+        except ValueError:
+            return False, ("the end configuration could not be certified as one DKP "
+                           "solution at the joint point"), None
+    if not _inside(*end, *goal.region, point.periodic):
+        return False, "the end enclosure is not inside the goal's region", goal
+    if _inside(*end, *start.region, point.periodic):
+        return False, ("singularity-free, but the path returns to the start solution (no "
+                       "change of assembly mode)"), goal
+    if not _disjoint(*end, *start.region, point.periodic):
+        return False, "the end enclosure is not disjoint from the start's region", goal
+    return True, ("certified: every segment singularity-free on one branch, end "
+                  "configuration proved to be the goal solution, distinct from the "
+                  "start"), goal
 
 
 # ---------------------------------------------------------------------------------------------
@@ -582,8 +606,8 @@ def _finish(res, model, point, q, names, free, cells, boxes, p, simplify, certif
     res.polyline = poly
     res.reason = res.reason + f", {len(poly) - 1} segments"
     if certify:
-        ok, why, segs, proofs, end = _certify(model, point, names, exact_rows, s0, s1, tol,
-                                              max_pieces)
+        ok, why, segs, proofs, end, _ = _certify(model, point, names, exact_rows, s0, s1,
+                                                 tol, max_pieces)
         res.certified, res.segments, res.proofs, res.end = ok, segs, proofs, end
         res.reason = res.reason + "; " + why
     return res
@@ -653,6 +677,133 @@ def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simpl
                   f"({n_nodes} nodes explored)")
     return _finish(res, model, point, q, names, free, cells, boxes, p, simplify, certify,
                    tol, max_pieces)
+
+
+def certify_assembly_mode_path(model, polyline, *, start, goal=None, slice=None, tol=1e-6,
+                               max_pieces=200000):
+    """Prove a given closed joint polyline to be a non-singular assembly-mode change.
+
+    The proof is step 4 of the module docstring, the one :func:`find_assembly_mode_path`
+    runs on the paths it finds: each segment ``q(t)`` (``t`` in [0, 1], exact vertices) is
+    followed by certified continuation (parametric Krawczyk over pieces of ``t``, bisected
+    as needed) from the configuration the previous segment reached, the first from the
+    start solution; det A and det B are proved nonzero along it, the pose inside the pose
+    box, and :func:`intervalws.check_trajectory` must say "singularity-free" for the same
+    segment. det A therefore keeps the start's sign along one continuous branch. The end
+    enclosure at the joint point is then identified: inside the region of ``goal`` (proved
+    to hold exactly one solution at the joint point) or, without ``goal``, inside such a
+    region certified around it (``res.goal``), and proved disjoint from the start's region.
+
+    Parameters
+    ----------
+    model : Model or str
+    polyline : sequence of vertices, each a dict joint name -> number (or exact decimal or
+        rational string), or a (k, n) array; the first and the last vertex are the joint
+        point (equal), k >= 3, no two consecutive vertices equal. Array columns: the joints
+        in model order, or only those not fixed by ``slice``
+    start : dict of pose values of a DKP solution at the joint point (refined by Newton),
+        or a :class:`intervalws.points.PointSolution` of ``solve_dkp``
+    goal : optional, the same: the solution the path must reach
+    slice : dict joint -> value, joints held fixed at every vertex (vertex dicts may then
+        omit them)
+    tol, max_pieces : as for :func:`find_assembly_mode_path`
+
+    Returns
+    -------
+    AssemblyPath
+        ``found`` True (the path was given), ``sheets``/``boxes`` None; ``certified`` True
+        with ``goal`` the solution reached, or False with ``reason`` naming the segment that
+        failed (``"segment k not certified: ..."``: a singularity, a fold where the branch
+        ends, the pose box left) or the end check (the path returns to the start solution,
+        the end not identified); ``found=False`` when start and goal have opposite det A
+        signs.
+
+    Raises
+    ------
+    ValueError
+        a malformed polyline (not closed, fewer than 3 vertices, a repeated vertex, a value
+        off the slice), a start or goal that is not a DKP solution at the joint point, start
+        equal to goal.
+    """
+    from .model import as_model
+    model = as_model(model)
+    names = list(model.joint_names)
+    rows = _polyline_rows(names, polyline, slice)
+    q = dict(zip(names, rows[0]))
+    point = _Point(model, q)
+    s0 = point.solution(_pose_of(start, "start"), "start")
+    s1 = None if goal is None else point.solution(_pose_of(goal, "goal"), "goal")
+    if s1 is not None and not _disjoint(*s0.enclosure, *s1.region, point.periodic):
+        raise ValueError("start and goal are the same DKP solution")
+    res = AssemblyPath(found=True, reason="given polyline", joints={n: float(q[n]) for n in
+                       names}, start=s0, goal=s1, sign=s0.sign, joint_names=names,
+                       polyline=np.array([[float(v) for v in r] for r in rows]))
+    if s1 is not None and s0.sign != s1.sign:
+        res.found, res.sign, res.reason = False, 0, _opposite(s0, s1)
+        return res
+    ok, why, segs, proofs, end, s1 = _certify(model, point, names, rows, s0, s1, tol,
+                                              max_pieces)
+    res.certified, res.segments, res.proofs, res.end, res.goal = ok, segs, proofs, end, s1
+    res.reason = f"given polyline of {len(rows) - 1} segments; {why}"
+    return res
+
+
+def _pose_of(spec, what):
+    """A pose dict from a dict or a PointSolution (its ``values``)."""
+    if hasattr(spec, "values") and isinstance(getattr(spec, "values"), dict):
+        return spec.values
+    if not isinstance(spec, dict):
+        raise ValueError(f"{what} must be a dict of pose values or a solve_dkp solution, "
+                         f"got {spec!r}")
+    return spec
+
+
+def _polyline_rows(names, polyline, slice_):
+    """Exact vertices (lists in ``names`` order) of a closed polyline (see
+    :func:`certify_assembly_mode_path`)."""
+    fixed = {}
+    for k, v in dict(slice_ or {}).items():
+        if k not in names:
+            raise ValueError(f"slice names {k!r}, which is not a joint (expected {names})")
+        fixed[k] = _exact(v, f"slice[{k!r}]")
+    free = [n for n in names if n not in fixed]
+    if isinstance(polyline, np.ndarray):
+        polyline = [list(r) for r in polyline]
+    try:
+        verts = list(polyline)
+    except TypeError:
+        raise ValueError(f"polyline must be a sequence of vertices, got {polyline!r}") \
+            from None
+    rows = []
+    for i, v in enumerate(verts):
+        what = f"polyline[{i}]"
+        if not isinstance(v, dict):
+            try:
+                v = list(v)
+            except TypeError:
+                raise ValueError(f"{what} must be a dict or a row of numbers") from None
+            cols = names if len(v) == len(names) else free
+            if len(v) != len(cols):
+                raise ValueError(f"{what} has {len(v)} values, expected {len(names)} "
+                                 f"({names}) or {len(free)} ({free})")
+            v = dict(zip(cols, v))
+        _require_keys({**fixed, **v}, names, what, "the joint values", "a joint")
+        row = [_exact(v[n], f"{what}[{n!r}]") if n in v else fixed[n] for n in names]
+        for n, x in zip(names, row):
+            if n in fixed and x != fixed[n]:
+                raise ValueError(f"{what}: {n} = {float(x)} is not on the slice {n} = "
+                                 f"{float(fixed[n])}")
+        rows.append(row)
+    if len(rows) < 3:
+        raise ValueError(f"polyline needs at least 3 vertices (a closed path), got {len(rows)}")
+    if rows[0] != rows[-1]:
+        raise ValueError("polyline must be closed: its first and last vertices (the joint "
+                         "point) must be equal")
+    for i in range(len(rows) - 1):
+        if rows[i] == rows[i + 1]:
+            raise ValueError(f"polyline vertices {i} and {i + 1} are equal (an empty "
+                             f"segment)")
+    return rows
 
 
 def _opposite(s0, s1):
