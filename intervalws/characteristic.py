@@ -39,9 +39,10 @@ with mpmath at two random points (``det_sign_factor``; 0, every box undecided, i
 fails).
 
 Spaces: ``surface(s, "configuration")`` over ``variables`` (free joints, then the DKP
-unknowns left after the elimination); ``"joint"``: the same boxes projected to the free
-joints (inside the joint boxes of ``projection``'s neighbourhood: the image of the
-characteristic surface is ``g(boundary of WA)``); ``"workspace"``: projected to the pose
+unknowns left after the elimination); ``"joint"``: the boxes of ``projection`` that meet
+the joint part of a box of the sign's set (a point of ``C_s`` has its joint value in the
+singularity projection and in its box: this covers ``g(C_s)``, the part of the singularity
+projection above which a configuration of sign s lies); ``"workspace"``: projected to the pose
 coordinates (``pose``; an eliminated pose coordinate by the interval enclosure of its
 explicit expression on the box): an outer enclosure of the characteristic surfaces in the
 workspace. ``paving(s, space)`` gives them as pavings that :mod:`intervalws.plotting` draws
@@ -115,35 +116,62 @@ class CharacteristicSets:
         return Paving.from_boxes(self.projection_lower, self.projection_upper,
                                  variables=list(self.joints))
 
-    def surface(self, sign, space="configuration"):
-        """(lower, upper) boxes covering the characteristic surfaces of the aspects where
-        det A has sign ``sign`` (+1 or -1), in ``space``: "configuration" (over
-        ``variables``), "joint" (``joints``) or "workspace" (``pose``). The boxes of an
-        undecided sign are included for both signs."""
+    def classes(self, space="configuration"):
+        """(lower, upper, code) of every box of ``space``; code +1 / -1: in that sign's set
+        only, 0: in both. "configuration" and "workspace": the split boxes and their sign;
+        "joint": the projection boxes, each with the signs of the split boxes whose joint
+        part it meets (a projection box meeting none is left out)."""
         if self.split_sign is None:
             raise InputError("no per-sign split: characteristic_surfaces needs a model "
                              "(a joint-space paving gives the projection only)")
-        if sign not in (1, -1):
-            raise InputError(f"sign: expected +1 or -1, got {sign!r}")
         if space not in SPACES:
             raise InputError(f"space: expected one of {SPACES}, got {space!r}")
-        sel = (self.split_sign == sign) | (self.split_sign == 0)
         if space == "workspace":
-            return self.split_pose_lower[sel], self.split_pose_upper[sel]
-        nf = len(self.joints) if space == "joint" else len(self.variables)
-        return self.split_lower[sel, :nf], self.split_upper[sel, :nf]
+            return self.split_pose_lower, self.split_pose_upper, self.split_sign
+        if space == "configuration":
+            return self.split_lower, self.split_upper, self.split_sign
+        plus, minus = self._joint_meets(1), self._joint_meets(-1)
+        keep = plus | minus
+        code = np.where(plus & minus, 0, np.where(plus, 1, -1)).astype(np.int8)
+        return self.projection_lower[keep], self.projection_upper[keep], code[keep]
+
+    def _joint_meets(self, sign):
+        """(P,) projection boxes meeting the joint part of a split box of ``sign`` or 0."""
+        sel = (self.split_sign == sign) | (self.split_sign == 0)
+        nf = len(self.joints)
+        lo, hi = self.split_lower[sel, :nf], self.split_upper[sel, :nf]
+        plo, phi = self.projection_lower, self.projection_upper
+        if not len(lo) or not len(plo):
+            return np.zeros(len(plo), dtype=bool)
+        dlo = np.minimum(plo.min(axis=0), lo.min(axis=0))
+        dhi = np.maximum(phi.max(axis=0), hi.max(axis=0))
+        dhi = np.where(dhi > dlo, dhi, dlo + 1.0)
+        return _Occupancy(lo, hi, dlo, dhi).meets(plo, phi)
+
+    def surface(self, sign, space="configuration"):
+        """(lower, upper) boxes covering the characteristic surfaces of the aspects where
+        det A has sign ``sign`` (+1 or -1), in ``space`` (see :meth:`classes`):
+        "configuration" (over ``variables``), "joint" (``joints``: the projection boxes
+        meeting the joint part of a box of the sign's set) or "workspace" (``pose``). The
+        boxes of an undecided sign are included for both signs."""
+        if sign not in (1, -1):
+            raise InputError(f"sign: expected +1 or -1, got {sign!r}")
+        lo, hi, code = self.classes(space)
+        sel = (code == sign) | (code == 0)
+        return lo[sel], hi[sel]
 
     def paving(self, sign, space="workspace"):
         """:meth:`surface` as a :class:`~intervalws.paving.Paving` (overlapping boxes kept;
-        status INSIDE for a sign-certified box, UNDECIDED for a box of undecided sign)."""
+        status INSIDE for a box of this sign only, UNDECIDED for a box in both signs' sets).
+        An empty set raises InputError."""
         from .paving import INSIDE, UNDECIDED, Paving
         lo, hi = self.surface(sign, space)
         names = {"workspace": self.pose, "joint": self.joints}.get(space, self.variables)
         if not len(lo):
             raise InputError(f"the enclosure of sign {sign:+d} is empty: no characteristic "
                              "surface of that sign in the domain")
-        sel = (self.split_sign == sign) | (self.split_sign == 0)
-        status = np.where(self.split_sign[sel] == 0, UNDECIDED, INSIDE)
+        code = self.classes(space)[2]
+        status = np.where(code[(code == sign) | (code == 0)] == 0, UNDECIDED, INSIDE)
         flat = ~(lo < hi)
         hi = np.where(flat, np.nextafter(hi, np.inf), hi)   # from_boxes needs lo < hi
         return Paving.from_boxes(lo, hi, status=status, variables=list(names))

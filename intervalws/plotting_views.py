@@ -9,7 +9,7 @@ import numpy as np
 
 from .boxes import UNDECIDED
 from .plotting_base import (PALETTE, STATUS_LABELS, STATUS_ORDER, UNDECIDED_COLOR,
-                            SINGULAR_COLOR, axis_label, box_classes, draw_class, legend_right,
+                            SINGULAR_COLOR, axis_label, box_classes, legend_right,
                             new_axes, problem_word, rectangles, units_of)
 
 __all__ = ["plot_boxes_3d", "plot_accuracy_map", "plot_cusps", "plot_cusp_curves",
@@ -480,7 +480,9 @@ def plot_characteristic(char, ax=None, space="joint", sign=None, coords=None, al
     The union of the boxes of one colour plus the black boxes (det A sign undecided: they
     belong to both signs' sets) covers the characteristic surfaces of every aspect of that
     sign (:meth:`CharacteristicSets.surface`); boxes are projected to the drawn coordinates
-    and may overlap.
+    and may overlap. In the joint space the boxes are those of the singularity projection,
+    coloured by the signs of the configurations above them
+    (:meth:`CharacteristicSets.classes`).
 
     Parameters
     ----------
@@ -490,7 +492,9 @@ def plot_characteristic(char, ax=None, space="joint", sign=None, coords=None, al
     sign : +1, -1 or None (both)
     coords : the drawn coordinates of that space (default its first two, or three on 3-D)
     alpha : face opacity (overlapping boxes of the two signs stay visible)
-    legend, max_boxes : a legend outside the axes; at most this many boxes per class
+    legend : a legend (outside the axes in 2-D) with the number of boxes of each class
+    max_boxes : at most this many boxes per class are drawn, an even subsample (then the
+        drawing no longer shows the whole enclosure; the legend still counts every box)
 
     Returns
     -------
@@ -502,35 +506,57 @@ def plot_characteristic(char, ax=None, space="joint", sign=None, coords=None, al
     idx = [names.index(c) for c in coords]
     if ax is None:
         ax = new_axes()
+    lo, hi, code = char.classes(space)
+    joint = space == "joint"
     classes = []
     for s in ((1, -1) if sign is None else (sign,)):
-        lo, hi = char.surface(s, space)
-        own = char.split_sign[(char.split_sign == s) | (char.split_sign == 0)] == s
         key, text = _SIGN_STYLE[s]
-        classes.append((lo[own], hi[own], PALETTE[key],
-                        f"characteristic surface, aspects with {text} ({own.sum()} boxes)"))
-        und = (lo[~own], hi[~own])
-    classes.append((*und, PALETTE["detA0"], f"det A sign undecided: both ({len(und[0])} boxes)"))
+        what = (f"above it configurations of {text} only" if joint else
+                f"characteristic surface, aspects with {text}")
+        classes.append((code == s, PALETTE[key], f"{what} ({np.sum(code == s)} boxes)"))
+    what = "both signs" if joint else "det A sign undecided: both"
+    classes.append((code == 0, PALETTE["detA0"], f"{what} ({np.sum(code == 0)} boxes)"))
     artists, handles = [], []
-    for z, (lo, hi, color, label) in enumerate(classes):
-        lo, hi = lo[:max_boxes][:, idx], hi[:max_boxes][:, idx]
+    for z, (sel, color, label) in enumerate(classes):
+        pick = np.flatnonzero(sel)
+        if pick.size > max_boxes:           # an even subsample (the legend counts them all)
+            pick = pick[np.linspace(0, pick.size - 1, max_boxes).astype(np.int64)]
+        blo, bhi = lo[pick][:, idx], hi[pick][:, idx]
         if three:
-            art, patch = _draw_boxes_3d(ax, lo, hi, color, alpha, label)
+            art, patch = _draw_boxes_3d(ax, blo, bhi, color, alpha, label)
         else:
-            art, patch = draw_class(ax, lo, hi, _rgba(color, alpha), label, False, z)
+            art, patch = _draw_boxes_2d(ax, blo, bhi, _rgba(color, alpha), label, z)
         artists.append(art)
         handles.append(patch)
-    _characteristic_axes(ax, char, space, coords, three)
+    labs = [ax.set_xlabel, ax.set_ylabel] + ([ax.set_zlabel] if three else [])
+    lims = [ax.set_xlim, ax.set_ylim] + ([ax.set_zlim] if three else [])
+    for j, (setlab, setlim) in enumerate(zip(labs, lims)):
+        setlab(coords[j])
+        if len(lo):
+            setlim(lo[:, idx[j]].min(), hi[:, idx[j]].max())
     if legend:
-        artists.append(legend_right(ax, handles, "characteristic (outer enclosure)")
-                       if not three else ax.legend(handles=handles, loc="upper left",
-                                                   fontsize="small"))
+        title = ("singularity projection (enclosure)" if joint else
+                 "characteristic surfaces (outer enclosure)")
+        artists.append(ax.legend(handles=handles, loc="upper left", fontsize="small",
+                                 title=title, title_fontsize="small") if three else
+                       legend_right(ax, handles, title))
     return artists
 
 
 def _rgba(color, alpha):
     from matplotlib.colors import to_rgba
     return to_rgba(color, alpha)
+
+
+def _draw_boxes_2d(ax, lo, hi, rgba, label, z):
+    """Boxes as one PolyCollection edged in their own colour (0.4 pt: boxes thinner than a
+    pixel stay visible; the drawing only grows)."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Patch
+    pc = PolyCollection(rectangles(lo, hi), facecolors=[rgba], edgecolors=[rgba],
+                        linewidths=0.4, label=label, zorder=1 + 0.01 * z)
+    ax.add_collection(pc)
+    return pc, Patch(facecolor=rgba, edgecolor="#888888", linewidth=0.5, label=label)
 
 
 def _draw_boxes_3d(ax, lo, hi, color, alpha, label):
@@ -542,20 +568,3 @@ def _draw_boxes_3d(ax, lo, hi, color, alpha, label):
     ax.add_collection3d(pc)
     return pc, Patch(facecolor=_rgba(color, alpha), edgecolor="#888888", linewidth=0.5,
                      label=label)
-
-
-def _characteristic_axes(ax, char, space, coords, three):
-    """Labels and limits from every split box of the space (both signs)."""
-    names = {"joint": char.joints, "workspace": char.pose}.get(space, char.variables)
-    if space == "workspace":
-        lo, hi = char.split_pose_lower, char.split_pose_upper
-    else:
-        lo, hi = char.split_lower, char.split_upper
-    setters = [(ax.set_xlabel, ax.set_xlim), (ax.set_ylabel, ax.set_ylim)]
-    if three:
-        setters.append((ax.set_zlabel, ax.set_zlim))
-    for (setlab, setlim), c in zip(setters, coords):
-        j = names.index(c)
-        setlab(c)
-        if len(lo):
-            setlim(lo[:, j].min(), hi[:, j].max())

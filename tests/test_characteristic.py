@@ -222,6 +222,11 @@ def test_pavings_and_plot(rpr3_char):
     assert np.all((w.lower[:, :2] >= -RHO1 - 1e-6) & (w.upper[:, :2] <= RHO1 + 1e-6))
     j = c.paving(-1, "joint")
     assert j.variables == ["rho2", "rho3"]
+    # the joint-space boxes are projection boxes (they cover g of the surfaces)
+    plo, phi = c.surface(-1, "joint")
+    assert len(plo) <= len(c.projection_lower)
+    assert all(np.any(np.all((c.projection_lower == a) & (c.projection_upper == b), axis=1))
+               for a, b in zip(plo[:50], phi[:50]))
     arts = plot_characteristic(c)
     ax = arts[0].axes
     assert ax.get_xlabel().startswith("rho2") and ax.get_ylabel().startswith("rho3")
@@ -237,7 +242,6 @@ def test_sign_factor_after_elimination():
     """After eliminating the explicit unknowns (the RPR-2PRR: x, y and the passive joints),
     det A of the model and det J of the reduced system differ by a constant factor whose
     sign det_sign_factor reads: checked here in floats at random points (sympy lambdify)."""
-    import sympy
     m = iw.load_model("rpr2prr")
     s = CuspSystem(m, {"rho1": 2})
     assert s.eliminated
@@ -254,7 +258,6 @@ def test_sign_factor_after_elimination():
         dj = float(s.J.subs(vals).det())
         assert np.sign(da) * np.sign(dj) == f
     assert det_sign_factor(CuspSystem(iw.load_model("3rpr"), {"rho1": RHO1})) == 1
-    del sympy
 
 
 def test_bad_input(rpr3_char):
