@@ -74,7 +74,7 @@ from .cusps import CuspSystem
 from .errors import InputError
 from .sheets import bisect_widest
 
-__all__ = ["characteristic_surfaces", "CharacteristicSets", "det_sign_factor"]
+__all__ = ["characteristic_surfaces", "CharacteristicSets", "det_sign_factor", "report_section"]
 
 SPACES = ("configuration", "joint", "workspace")
 
@@ -414,3 +414,42 @@ def characteristic_surfaces(paving_or_model, slice=None, box=None, eps=1 / 64,
                               c1 and c2, time.perf_counter() - t0,
                               split=split + _pose_boxes(ev, split[0], split[1]),
                               pose=model.pose_names)
+
+
+def report_section(char):
+    """(HTML section, JSON-able dict) describing the characteristic surfaces per det A sign,
+    for :func:`intervalws.report` (which adds the figures): per sign, the number of boxes
+    covering the characteristic surfaces of its aspects in each space, the undecided ones
+    (in both signs' sets) and their share of the volume."""
+    import html
+    if not isinstance(char, CharacteristicSets):
+        raise TypeError(f"characteristic=: expected the CharacteristicSets of "
+                        f"iw.characteristic_surfaces, got {type(char).__name__}")
+    data = dict(variables=list(char.variables), joints=list(char.joints),
+                pose=list(char.pose), complete=char.complete, seconds=char.seconds,
+                singular_boxes=len(char.singular_lower),
+                projection_boxes=len(char.projection_lower),
+                characteristic_boxes=len(char.characteristic_lower))
+    rows = []
+    if char.split_sign is not None:
+        vol = np.prod(char.split_upper - char.split_lower, axis=1)
+        und = char.split_sign == 0
+        data["undecided_boxes"] = int(und.sum())
+        data["undecided_volume_share"] = float(vol[und].sum() / vol.sum()) if len(vol) else 0.0
+        for sgn, text in ((1, "det A &gt; 0"), (-1, "det A &lt; 0")):
+            n = {sp: len(char.surface(sgn, sp)[0]) for sp in SPACES}
+            data[f"sign {sgn:+d}"] = n
+            rows.append(f"<tr><td>{text}</td><td>{n['configuration']}</td>"
+                        f"<td>{n['workspace']}</td><td>{n['joint']}</td></tr>")
+    status = "complete" if char.complete else "stopped by max_boxes (pending boxes kept)"
+    table = ("<table><tr><th>aspects with</th><th>configuration boxes</th><th>workspace "
+             "boxes</th><th>joint-space boxes</th></tr>" + "".join(rows) + "</table>"
+             if rows else "<p>No per-sign split (computed from a joint-space paving).</p>")
+    share = data.get("undecided_volume_share", 0.0)
+    section = (f"<h2>Characteristic surfaces</h2><p>Outer enclosures ({status}): every "
+               f"point of the characteristic surface of an aspect of sign s lies in the "
+               f"boxes of sign s; {data.get('undecided_boxes', 0)} boxes of undecided det A "
+               f"sign ({100 * share:.2g} % of the volume) are in both. Joint-space boxes are "
+               f"boxes of the singularity projection ({data['projection_boxes']} boxes, "
+               f"over {html.escape(', '.join(char.joints))}).</p>{table}")
+    return section, data

@@ -569,7 +569,23 @@ def _html(paving, s, figs):
     return "\n".join(out)
 
 
-def report(result, out_dir, model=None, accuracy=None, cusps=None):
+def _characteristic_section(char):
+    """The characteristic section with its figures (joint space, workspace) inlined."""
+    from .characteristic import report_section
+    section, data = report_section(char)
+    if char.split_sign is not None and len(char.split_sign):
+        for space in ("joint", "workspace"):
+            fig = _figure((8.5, 5.0))
+            plotting.plot_characteristic(char, ax=fig.add_subplot(), space=space)
+            b64 = base64.b64encode(_png(fig)).decode("ascii")
+            section += (f"<figure><img alt='characteristic surfaces, {space}' "
+                        f"src='data:image/png;base64,{b64}'><figcaption>Characteristic "
+                        f"surfaces per det A sign, {space} (outer enclosure; projected to "
+                        f"two coordinates).</figcaption></figure>")
+    return section, data
+
+
+def report(result, out_dir, model=None, accuracy=None, cusps=None, characteristic=None):
     """Write ``out_dir/index.html`` (self-contained), ``summary.json`` and the figure PNGs.
 
     Parameters
@@ -583,6 +599,8 @@ def report(result, out_dir, model=None, accuracy=None, cusps=None):
         "Accuracy" section (:func:`intervalws.accuracy_report.report_section`)
     cusps : CuspResult of :func:`intervalws.cusps`, optional: adds a "Cusp points" table
         (:func:`intervalws.cusps.report_section`)
+    characteristic : CharacteristicSets of :func:`intervalws.characteristic_surfaces`,
+        optional: adds a "Characteristic surfaces" section with its figures
 
     Returns
     -------
@@ -625,6 +643,9 @@ def report(result, out_dir, model=None, accuracy=None, cusps=None):
     if cusps is not None:
         from .cusps import report_section as cusp_section
         section, s["cusps"] = cusp_section(cusps)
+        page = page.replace("<h2>Figures</h2>", section + "\n<h2>Figures</h2>", 1)
+    if characteristic is not None:
+        section, s["characteristic"] = _characteristic_section(characteristic)
         page = page.replace("<h2>Figures</h2>", section + "\n<h2>Figures</h2>", 1)
     path = os.path.join(out_dir, "index.html")
     with open(path, "w", encoding="utf-8") as f:

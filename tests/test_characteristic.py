@@ -271,3 +271,19 @@ def test_bad_input(rpr3_char):
     js_like = iw.Paving.from_boxes([[0, 0]], [[1, 1]], variables=["a", "b"])
     with pytest.raises(iw.InputError, match="needs a model"):
         iw.characteristic_surfaces(js_like).surface(1)
+
+
+def test_report_section(rpr3_char, tmp_path):
+    import json
+    p = iw.Paving.from_boxes([[0.5, 0.5]], [[32, 32]], variables=["rho2", "rho3"])
+    path = iw.report(p, str(tmp_path), characteristic=rpr3_char)
+    page = open(path, encoding="utf-8").read()
+    sec = page[page.index("<h2>Characteristic surfaces</h2>"):]
+    assert sec.count("data:image/png") >= 2 and "det A &gt; 0" in sec
+    s = json.load(open(tmp_path / "summary.json"))["characteristic"]
+    for sign in (1, -1):
+        for space in ("configuration", "workspace", "joint"):
+            assert s[f"sign {sign:+d}"][space] == len(rpr3_char.surface(sign, space)[0])
+    assert s["undecided_boxes"] == int(np.sum(rpr3_char.split_sign == 0))
+    with pytest.raises(TypeError, match="CharacteristicSets"):
+        iw.report(p, str(tmp_path), characteristic="no")
