@@ -287,3 +287,99 @@ def test_report_section(rpr3_char, tmp_path):
     assert s["undecided_boxes"] == int(np.sum(rpr3_char.split_sign == 0))
     with pytest.raises(TypeError, match="CharacteristicSets"):
         iw.report(p, str(tmp_path), characteristic="no")
+
+
+# ------------------------------------------------------------------------------------------
+# RPR-2PRR, slice rho1 = 2: eliminated unknowns (x, y, rho2, rho3), det A = c det J with c < 0
+# ------------------------------------------------------------------------------------------
+
+def _wrap(a):
+    return np.mod(a + np.pi, 2 * np.pi) - np.pi
+
+
+def rpr2prr_det_a(a2, a3, ph):
+    """det dF/d(x, y, phi, rho2, rho3) of the source's F1..F5 (a = b = 1, l2 = l3 = 3),
+    rows written out by hand (as tests/oracles_rpr2prr.py does), x and y from F4 and F2."""
+    x, y = 3 * np.cos(a3) - np.cos(ph), 3 * np.sin(a2)
+    cp, sp = np.cos(ph), np.sin(ph)
+    z, o = np.zeros_like(x), np.ones_like(x)
+    J = np.array([[-o, z, z, o, z], [z, -o, z, z, z],
+                  [2 * (x - cp), 2 * (y - sp), 2 * (x - cp) * sp - 2 * (y - sp) * cp, z, z],
+                  [-o, z, sp, z, z], [z, -o, -cp, z, o]])
+    with np.errstate(invalid="ignore"):          # nan where no configuration (branch ends)
+        return np.linalg.det(np.moveaxis(J, (0, 1), (-2, -1)))
+
+
+def _rpr2prr_alpha2(a3, ph, branch, rho1=2.0):
+    """alpha2 of the configurations at (alpha3, phi): F3 with x, y eliminated gives
+    3 sin(alpha2) = sin(phi) +- sqrt(rho1^2 - (3 cos(alpha3) - 2 cos(phi))^2); branch in
+    0..3 picks the sign and asin / pi - asin. nan where none."""
+    R = rho1 ** 2 - (3 * np.cos(a3) - 2 * np.cos(ph)) ** 2
+    s = (np.sin(ph) + (1 if branch & 1 else -1) * np.sqrt(np.where(R >= 0, R, np.nan))) / 3
+    a = np.arcsin(np.where(np.abs(s) <= 1, s, np.nan))
+    return _wrap(np.pi - a) if branch & 2 else a
+
+
+def rpr2prr_characteristic_points(n3, rho1=2.0):
+    """(alpha2, alpha3, phi, x, y, sign det A) of the other DKP solutions at the joints of
+    singular configurations (det A sign changes along phi on each branch, bisected)."""
+    a3 = np.linspace(-np.pi, np.pi, n3, endpoint=False) + 0.011
+    ph = np.linspace(-np.pi, np.pi, 2049)
+    sing = []
+    for br in range(4):
+        A3, PH = np.meshgrid(a3, ph, indexing="ij")
+        d = rpr2prr_det_a(_rpr2prr_alpha2(A3, PH, br), A3, PH)
+        i, j = np.nonzero(np.sign(d[:, :-1]) * np.sign(d[:, 1:]) < 0)
+        lo, hi, t3 = ph[j], ph[j + 1], a3[i]
+        dlo = d[i, j]
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            dm = rpr2prr_det_a(_rpr2prr_alpha2(t3, mid, br), t3, mid)
+            left = np.sign(dm) == np.sign(dlo)
+            lo, dlo, hi = np.where(left, mid, lo), np.where(left, dm, dlo), np.where(left, hi, mid)
+        p = 0.5 * (lo + hi)
+        a2 = _rpr2prr_alpha2(t3, p, br)
+        ok = np.isfinite(a2) & (np.abs(rpr2prr_det_a(a2, t3, p)) < 1e-6)
+        sing.append(np.column_stack([a2, t3, p])[ok])
+    sing = np.concatenate(sing)
+    a2s, a3s, phs = sing[:, :1], sing[:, 1:2], sing[:, 2]
+    grid = np.linspace(-np.pi, np.pi, 4097)[None, :]
+
+    def G(p, a2, a3):
+        return (3 * np.cos(a3) - 2 * np.cos(p)) ** 2 + (3 * np.sin(a2) - np.sin(p)) ** 2 - rho1 ** 2
+    g = G(grid, a2s, a3s)
+    i, k = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
+    lo, hi, glo = grid[0, k], grid[0, k + 1], g[i, k]
+    for _ in range(55):
+        mid = 0.5 * (lo + hi)
+        gm = G(mid, a2s[i, 0], a3s[i, 0])
+        left = np.sign(gm) == np.sign(glo)
+        lo, glo, hi = np.where(left, mid, lo), np.where(left, gm, glo), np.where(left, hi, mid)
+    p = 0.5 * (lo + hi)
+    a2, a3 = a2s[i, 0], a3s[i, 0]
+    d = rpr2prr_det_a(a2, a3, p)
+    sel = (np.abs(_wrap(p - phs[i])) > 1e-3) & (np.abs(d) > 1e-5)
+    x, y = 3 * np.cos(a3) - np.cos(p), 3 * np.sin(a2)
+    return np.column_stack([a2, a3, p, x, y, np.sign(d)])[sel]
+
+
+def test_rpr2prr_surfaces_after_elimination():
+    """The RPR-2PRR slice rho1 = 2: the cusp system eliminates x, y, rho2, rho3, so its det J
+    is det A times a negative constant, and the pose coordinates x, y come from their
+    interval kernels. Every other DKP solution at a singular configuration's joints (numpy
+    oracle above, det A of the source's Jacobian) lies in its sign's set, in the
+    configuration space (alpha2, alpha3, phi) and in the workspace (x, y, phi)."""
+    c = iw.characteristic_surfaces(iw.load_model("rpr2prr"), slice={"rho1": 2},
+                                   eps=1 / 64 if SLOW else 1 / 32)
+    assert c.variables == ("alpha2", "alpha3", "phi") and c.pose == ("x", "y", "phi")
+    pts = rpr2prr_characteristic_points(600 if SLOW else 200)
+    assert len(pts) >= (1000 if SLOW else 300) and {1.0, -1.0} <= set(pts[:, 5].tolist())
+    outside_other = []
+    for s in (1, -1):
+        mine, other = pts[pts[:, 5] == s], pts[pts[:, 5] == -s]
+        lo, hi = c.surface(s)
+        assert _inside_union(mine[:, :3], lo, hi).all()
+        wlo, whi = c.surface(s, "workspace")
+        assert _inside_union(mine[:, [3, 4, 2]], wlo, whi).all()
+        outside_other.append(1 - _inside_union(other[:, :3], lo, hi).mean())
+    assert min(outside_other) > 0.5, outside_other
