@@ -8,7 +8,9 @@ tenths of a second to a few seconds per model), which is part of what a user wai
 The 3-RPS runs on its leg-angle form (``3rps_legs``: both operation modes in one 3-unknown
 system, search box rho2, rho3 in [1/4, 5]: at rho_i = 0 a leg angle is undetermined; cusps
 from a Newton grid of 5 points per coordinate, each certified by Krawczyk, the exclusion of
-the rest stopped at 20,000 boxes, so ``complete`` is False); the
+the rest stopped at 20,000 boxes; ``complete`` is False at any ``max_boxes``: the leg-angle
+cusp system has a continuum of roots on the transition curve q1 = q4 = 0, where the two
+modes cross, see tests/test_3rps_cusps.py); the
 mode of each cusp (OM1: q1 = 0, OM2: q4 = 0) is read from the rotation (4 q1^2 = 1 + tr R,
 4 q4^2 = 1 - R11 - R22 + R33), as in tests/test_3rps_cusps.py. Curve rows (no slice, 3 free
 joints) time the enclosure of the 3-D cusp curves and print its boxes and pieces; the

@@ -1,12 +1,21 @@
-"""Make docs/img/3rps_slice_cusps.png: the 3-RPS (seed 001, g = h = 1) slice rho1 = 3 with
-the certified cusps of ``iw.cusps`` on its leg-angle form (``3rps_legs``), over the number
-of real DKP solutions (both operation modes) sampled on a grid by the float Newton
-multi-start of tests/oracle_3rps.py (an illustration: the background is sampled, not
-certified; the cusps are Krawczyk enclosures of width <= 1e-9).
+"""Make docs/img/3rps_slice_cusps.png: the 3-RPS (seed 001, g = h = 1) slice rho1 = 3, one
+panel per operation mode, with
+
+* the certified cusps of ``iw.cusps`` on the leg-angle form (``3rps_legs``; each a Krawczyk
+  enclosure of width <= 1e-9, drawn in the panel of its mode: all OM1 on this slice);
+* the 4 cusps of OM2 at (rho2, rho3) = (3 sqrt 2, 3) and (3, 3 sqrt 2) (pz = +-3, two
+  markers each), found by the Whitney system of the OM2 quaternion model in
+  tests/test_3rps_cusps.py and **not certified**: they lie on the transition curve T;
+* the joint image of T (q1 = q4 = 0: configurations of both modes, a half-turn about a
+  horizontal axis), in closed form: a fold of OM2, regular for OM1, and the continuum of
+  roots of the leg-angle cusp system that keeps ``complete`` False;
+* as background, the number of real DKP solutions of that mode sampled on a grid by the
+  float Newton multi-start of tests/oracle_3rps.py (an illustration, not certified).
 
 Run from the repository root: ``python docs/make_3rps_cusps_figure.py [N]`` (N x N grid,
 default 60; about a minute, plus the kernels' compilation the first time).
 """
+import math
 import sys
 from pathlib import Path
 
@@ -14,22 +23,69 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 BOX = {"rho2": (0.25, 5), "rho3": (0.25, 5)}
+_T = (0.0, 2 * math.pi / 3, -2 * math.pi / 3)
+OM2_CUSPS = [(3 * math.sqrt(2), 3.0), (3.0, 3 * math.sqrt(2))]
+
+
+def _modes(th, rho):
+    """'OM1' / 'OM2' of leg-angle configurations th (N, 3) at rho (3,), from the rotation
+    (4 q1^2 = 1 + tr R, 4 q4^2 = 1 - R11 - R22 + R33)."""
+    r = np.array([[math.cos(t), math.sin(t), 0.0] for t in _T])
+    B = np.stack([(1 + rho[i] * np.cos(th[:, i]))[:, None] * r[i]
+                  + (rho[i] * np.sin(th[:, i]))[:, None] * np.array([0, 0, 1.0])
+                  for i in range(3)], axis=1)                              # (N, 3, 3)
+    P = B.mean(axis=1)
+    u = B[:, 0] - P
+    v = (B[:, 1] - P + u / 2) / (math.sqrt(3) / 2)
+    w = np.cross(u, v)
+    q1sq = (1 + u[:, 0] + v[:, 1] + w[:, 2]) / 4
+    q4sq = (1 - u[:, 0] - v[:, 1] + w[:, 2]) / 4
+    return np.where(q1sq < q4sq, "OM1", "OM2")
 
 
 def counts(n):
+    """Sampled DKP counts per mode on an n x n grid: (r2, r3, {mode: (n, n) ints})."""
     sys.path.insert(0, str(HERE.parent / "tests"))
     from oracle_3rps import _newton_batch
     g = np.linspace(-np.pi, np.pi, 6, endpoint=False) + np.pi / 6
     st = np.array(np.meshgrid(g, g, g)).reshape(3, -1).T
     r2 = np.linspace(*BOX["rho2"], n)
     r3 = np.linspace(*BOX["rho3"], n)
-    out = np.zeros((n, n), dtype=int)
+    out = {m: np.zeros((n, n), dtype=int) for m in ("OM1", "OM2")}
     for i, a in enumerate(r2):
         for j, b in enumerate(r3):
             th, res = _newton_batch(st, (3.0, a, b), 1.0, 1.0)
             th = np.mod(th[res < 1e-10] + np.pi, 2 * np.pi) - np.pi
-            out[j, i] = len(np.unique(np.round(th, 6), axis=0))
+            th = np.unique(np.round(th, 6), axis=0)
+            if len(th):
+                modes = _modes(th, (3.0, a, b))
+                for m in out:
+                    out[m][j, i] = int((modes == m).sum())
     return r2, r3, out
+
+
+def transition_curve(k=2000):
+    """(rho2, rho3) of the transition curve T on rho1 = 3, both signs of pz: q = (0, cos f,
+    sin f, 0), R = 2 a a^T - I (a = (cos f, sin f, 0)); the constraints give py = -sin 2f,
+    sqrt(3) px = 2 cos(2f + pi/6) + sin 2f, leg 1 gives pz = +-sqrt(9 - ...)."""
+    f = np.linspace(0, np.pi, k)
+    c2, s2 = np.cos(2 * f), np.sin(2 * f)
+    R = np.array([[c2, s2, 0 * f], [s2, -c2, 0 * f], [0 * f, 0 * f, -1 + 0 * f]])
+    py = -s2
+    px = (2 * np.cos(2 * f + np.pi / 6) + s2) / math.sqrt(3)
+    curves = []
+    for sign in (1, -1):
+        rest = 9 - (px + c2 - 1) ** 2 - (py + s2) ** 2
+        ok = rest >= 0
+        pz = sign * np.sqrt(np.where(ok, rest, np.nan))
+        P = np.array([px, py, pz])
+        rho = []
+        for t in _T[1:]:
+            b = np.array([math.cos(t), math.sin(t), 0.0])
+            B = P + np.einsum("ijk,j->ik", R, b)
+            rho.append(np.linalg.norm(B - b[:, None], axis=0))
+        curves.append((rho[0], rho[1]))
+    return curves
 
 
 def main(n):
@@ -40,22 +96,40 @@ def main(n):
     from bench_cusps import rps3_modes
     res = iw.cusps(iw.load_model("3rps_legs"), slice={"rho1": 3}, box=BOX, starts=5,
                    max_boxes=20_000)
+    modes = np.array(rps3_modes(res))
     r2, r3, c = counts(n)
-    fig = Figure(figsize=(7.2, 6.4), layout="constrained")
-    ax = fig.subplots()
-    im = ax.pcolormesh(r2, r3, c, cmap="Greys", shading="nearest", vmin=0, vmax=16)
-    fig.colorbar(im, ax=ax, label="real DKP solutions, both modes (float sampling)")
-    plot_cusps(res, ax=ax, annotate=True)
-    modes = rps3_modes(res)
-    ax.set_xlabel("rho2")
-    ax.set_ylabel("rho3")
-    ax.set_aspect("equal")
-    ax.legend(loc="upper right", fontsize="small")
-    ax.set_title(f"3-RPS slice rho1 = 3: {len(res)} certified cusps "
-                 f"(OM1: {modes.count('OM1')}, OM2: {modes.count('OM2')})", fontsize="medium")
+    fig = Figure(figsize=(12.4, 6.0), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, mode in zip(axes, ("OM1", "OM2")):
+        im = ax.pcolormesh(r2, r3, c[mode], cmap="Greys", shading="nearest", vmin=0, vmax=10)
+        for k, (a, b) in enumerate(transition_curve()):
+            ax.plot(a, b, color="tab:red", lw=1.2,
+                    label="transition curve T (q1 = q4 = 0)" if k == 0 else None)
+        sel = modes == mode
+        if sel.any():
+            sub = type("Sub", (), dict(variables=res.variables, slice=res.slice,
+                                       mid=res.mid[sel]))()
+            plot_cusps(sub, ax=ax, annotate=False)
+        if mode == "OM2":
+            x, y = zip(*OM2_CUSPS)
+            ax.scatter(x, y, marker="D", s=70, facecolors="white", edgecolors="tab:red",
+                       linewidths=1.5, zorder=6,
+                       label="cusp on T (Whitney oracle, pz = +-3; not certified)")
+        ax.set_xlim(*BOX["rho2"])
+        ax.set_ylim(*BOX["rho3"])
+        ax.set_aspect("equal")
+        ax.set_xlabel("rho2")
+        ncert = int(sel.sum())
+        ax.set_title(f"{mode}: {ncert} certified cusps"
+                     + (" + 4 on T (not certified)" if mode == "OM2" else ""),
+                     fontsize="medium")
+        ax.legend(loc="upper left", fontsize="small")
+    axes[0].set_ylabel("rho3")
+    fig.colorbar(im, ax=axes, label="real DKP solutions of the mode (float sampling)")
+    fig.suptitle("3-RPS slice rho1 = 3: cusps per operation mode", fontsize="medium")
     out = HERE / "img" / "3rps_slice_cusps.png"
     fig.savefig(out, dpi=100)
-    print(res, modes, "; wrote", out)
+    print(res, list(modes), "; wrote", out)
 
 
 if __name__ == "__main__":

@@ -37,10 +37,8 @@ BOX = {"rho2": (0.25, 5), "rho3": (0.25, 5)}
 CUSP = (1.6036, 3.0)
 
 
-@functools.lru_cache(maxsize=1)
-def _leg_system():
-    """The leg-angle cusp systems (k = 0, 1, 2) and Jacobians in (th1, th2, th3, rho2, rho3),
-    as numpy and mpmath functions (rho1 = 3, g = h = 1)."""
+def _leg_equations():
+    """|B_i - B_j|^2 - 3 in the leg angles t1..t3 and r2, r3 (rho1 = 3, g = h = 1)."""
     t = sympy.symbols("t1:4")
     r2, r3 = sympy.symbols("r2 r3")
     rho = (sympy.Integer(3), r2, r3)
@@ -50,7 +48,16 @@ def _leg_system():
           (1 + rho[i] * sympy.cos(t[i])) * dirs[i][1], rho[i] * sympy.sin(t[i]))
          for i in range(3)]
     d2 = lambda a, b: sum((x - y) ** 2 for x, y in zip(a, b))  # noqa: E731
-    E = [d2(B[0], B[1]) - 3, d2(B[1], B[2]) - 3, d2(B[2], B[0]) - 3]
+    return [d2(B[0], B[1]) - 3, d2(B[1], B[2]) - 3, d2(B[2], B[0]) - 3]
+
+
+@functools.lru_cache(maxsize=1)
+def _leg_system():
+    """The leg-angle cusp systems (k = 0, 1, 2) and Jacobians in (th1, th2, th3, rho2, rho3),
+    as numpy and mpmath functions (rho1 = 3, g = h = 1)."""
+    t = sympy.symbols("t1:4")
+    r2, r3 = sympy.symbols("r2 r3")
+    E = _leg_equations()
     J = sympy.Matrix(E).jacobian(t)
     det = J.det()
     adj = J.adjugate()
@@ -239,6 +246,99 @@ def test_3rps_cusps_per_mode_match_independent_solvers(legs_cusps):
             near = True
     assert modes["OM1"] >= 1       # this slice: 4 OM1 cusps; no OM2 cusp found (see README)
     assert near      # the cusp where the assembly-mode path of test_3rps_path turns
+    # per mode: the 4 certified cusps are OM1, and their images under the slice's symmetries
+    # (mirror th -> -th; legs 2 <-> 3) are certified too
+    assert modes == {"OM1": 4, "OM2": 0}
+    for row in res.mid:
+        d = dict(zip(res.variables, row))
+        th, r = np.array([d["th1"], d["th2"], d["th3"]]), (d["rho2"], d["rho3"])
+        for img in ((*-th, *r), (th[0], th[2], th[1], r[1], r[0])):
+            assert len(_hits(res, np.array(img), cols)) == 1, (d, img)
+    _check_transition_roots(res, oracle, cols)
+
+
+def _hits(res, p, cols):
+    """Indices of the certified boxes holding the leg-angle point p (th1..th3, rho2, rho3)."""
+    return [i for i in range(len(res))
+            if all(_in(res.lower[i, j], res.upper[i, j], p[c], c < 3)
+                   for c, j in enumerate(cols))]
+
+
+def _in_undecided(res, p):
+    """p (th1..th3, rho2, rho3) lies in a box the search left undecided (or pending)."""
+    x = dict(zip(("th1", "th2", "th3", "rho2", "rho3"), p))
+    lo, hi = res.undecided_lower, res.undecided_upper
+    ok = np.ones(len(lo), dtype=bool)
+    for j, name in enumerate(res.search_variables):
+        v = x[name]
+        if name.startswith("th"):
+            v = v + 2 * np.pi * np.round((0.5 * (lo[:, j] + hi[:, j]) - v) / (2 * np.pi))
+        ok &= (lo[:, j] - 1e-12 <= v) & (v <= hi[:, j] + 1e-12)
+    return bool(ok.any())
+
+
+def _transition(p):
+    """(q1, q4) of the leg-angle point p (40 digits): both 0 on the transition curve, where
+    the configuration is in both operation modes."""
+    with mpmath.workdps(40):
+        B = _legs([mpmath.mpf(float(v)) for v in p[:3]],
+                  [mpmath.mpf(3), mpmath.mpf(float(p[3])), mpmath.mpf(float(p[4]))],
+                  mpmath.mpf(1))
+        q = _quat(B, mpmath.mpf(1))[1]
+        return float(q[0]), float(q[3])
+
+
+def _leg_angles(P, q):
+    """Leg angles of a pose of 3rps (g = h = 1): th_i with B_i = P + R(q) b_i."""
+    w, x, y, z = q
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    out = []
+    for t in (0.0, 2 * np.pi / 3, -2 * np.pi / 3):
+        r = np.array([np.cos(t), np.sin(t), 0.0])
+        B = np.asarray(P) + R @ r
+        out.append(np.arctan2(B[2], (B - r) @ r))
+    return np.array(out)
+
+
+def _check_transition_roots(res, oracle, cols):
+    """The oracle roots the library does not certify are not cusps of the leg-angle system:
+    they lie on the transition curve T (q1 = q4 = 0: configurations of both modes), where
+    the two modes' configuration surfaces cross, rank dF/d(th, rho2, rho3) = 2 and every
+    column system's Jacobian is singular: T is a continuum of roots of F, det J and every
+    h_k (measured: |h_k| <= 1e-10 at points all along T), which no Krawczyk box can isolate
+    and no exclusion can remove. Every other oracle root is certified. On T lie the 4 cusps
+    of OM2 (rho2, rho3) = (3 sqrt 2, 3), (3, 3 sqrt 2), pz = +-3, found by the Whitney system
+    of 3rps[OM2]; like every T root they sit in the library's undecided boxes, uncounted."""
+    systems, _ = _leg_system()
+    jac_F = sympy.lambdify(sympy.symbols("t1:4") + sympy.symbols("r2 r3"),
+                           sympy.Matrix(_leg_equations()).jacobian(
+                               sympy.symbols("t1:4") + sympy.symbols("r2 r3")), "numpy")
+    on_t = 0
+    for p in oracle:
+        q1, q4 = _transition(p)
+        if max(abs(q1), abs(q4)) > 1e-9:
+            assert len(_hits(res, p, cols)) == 1, p        # every cusp off T: certified
+            continue
+        on_t += 1
+        sv = np.linalg.svd(np.array(jac_F(*p), float), compute_uv=False)
+        assert sv[-1] < 1e-9 * sv[0], (p, sv)               # the leg variety is singular
+        for fG, _, _, _ in systems:                        # a root of every column system
+            assert np.max(np.abs(fG(*p))) < 1e-6, p
+        assert not _hits(res, p, cols) and _in_undecided(res, p), p
+    assert on_t >= 1      # measured: 4 of the oracle's 6 roots (4^5 starts) lie on T
+    s3, r = np.sqrt(3.0), 3 * np.sqrt(2.0)
+    for sy, sz in itertools.product((-1, 1), (1, -1)):
+        rho = (r, 3.0) if sy < 0 else (3.0, r)
+        q = (0.0, s3 / 2, -sy / 2, 0.0)
+        pose = dict(px=0.5, py=sy * s3 / 2, pz=3.0 * sz, q1=q[0], q2=q[1], q3=q[2], q4=q[3])
+        z = whitney_newton("OM2", rho[0], rho[1], pose)
+        assert z is not None and abs(z[0] - rho[0]) < 1e-9 and abs(z[1] - rho[1]) < 1e-9
+        P, qz = z[2:5], (z[5], z[6], z[7], 0.0)                # OM2: q4 = 0
+        assert abs(qz[0]) < 1e-12                           # q1 = 0 too: on T
+        p = np.concatenate([_leg_angles(P, qz), rho])
+        assert not _hits(res, p, cols) and _in_undecided(res, p), p
 
 
 def _in(lo, hi, v, angle):
