@@ -27,11 +27,19 @@ box by the generated interval kernel; a box where the enclosure holds 0 is bisec
 ``sign_splits`` times (the halves filtered again by F and the projection) and a box still
 undecided goes to **both** signs (``split_sign`` 0). A box whose det A enclosure is
 ``>= 0`` holds no configuration of sign -1 (points with det A = 0 are singular: in no
-aspect). For a robot whose aspects are one per sign (the 3-RPR: two aspects, whose common
-boundary is the singular set), ``C_s`` is exactly the characteristic surface of the aspect of
-sign s; with several aspects of one sign, ``C_s`` covers the union of their surfaces (not
-split further). Boundaries made by joint limits or by faces of D are not included (their
-images are faces of the joint box or of D).
+aspect). For a robot whose aspects are one per sign with the whole singular set as their
+common boundary (the 3-RPR in its 3-D joint space: two aspects), ``C_s`` is exactly the
+characteristic surface of the aspect of sign s; on a joint slice it is that surface cut by
+the slice (a configuration above the slice has its joint value in g(boundary) exactly when it
+is the image of a singular configuration above the slice), and it also covers the
+characteristic surface of every component of the slice's own non-singular configurations.
+With several aspects of one sign, ``C_s`` covers the union of their surfaces (not split
+further: splitting by the aspects of a workspace paving does not help, since the components
+of one sign that :func:`intervalws.aspects.aspects` finds are always linked by the undecided
+band around the singular surface between them, so they share a "may connect" group; measured
+on the 3-RPR with similar triangles, four aspects, at eps 0.3, 0.15 and 0.1). Boundaries made
+by joint limits or by faces of D are not included (their images are faces of the joint box or
+of D).
 
 After the linear elimination of :mod:`intervalws.cusps` the kernels hold ``det J`` of the
 reduced system, ``det A = c det J`` with a nonzero constant c; the sign of c is read once
