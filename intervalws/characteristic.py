@@ -182,7 +182,9 @@ class CharacteristicSets:
         status = np.where(code[(code == sign) | (code == 0)] == 0, UNDECIDED, INSIDE)
         flat = ~(lo < hi)
         hi = np.where(flat, np.nextafter(hi, np.inf), hi)   # from_boxes needs lo < hi
-        return Paving.from_boxes(lo, hi, status=status, variables=list(names))
+        p = Paving.from_boxes(lo, hi, status=status, variables=list(names))
+        p.meta["characteristic"] = dict(sign=int(sign), space=space)
+        return p
 
     def __repr__(self):
         split = ("" if self.split_sign is None else

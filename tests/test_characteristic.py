@@ -219,6 +219,8 @@ def test_pavings_and_plot(rpr3_char):
     c = rpr3_char
     w = c.paving(1, "workspace")
     assert w.variables == ["x", "y", "alpha"] and len(w) == len(c.surface(1)[0])
+    assert w.meta["characteristic"] == {"sign": 1, "space": "workspace"}
+    assert np.array_equal(w.status == iw.UNDECIDED, c.split_sign[c.split_sign >= 0] == 0)
     assert np.all((w.lower[:, :2] >= -RHO1 - 1e-6) & (w.upper[:, :2] <= RHO1 + 1e-6))
     j = c.paving(-1, "joint")
     assert j.variables == ["rho2", "rho3"]
