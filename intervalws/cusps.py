@@ -49,6 +49,15 @@ instead of ~21,000; the quaternion 3-RPS modes have 18 of 24 terms and generate 
 lines either way, whose compilation did not finish in 11 minutes on the shared machine: use
 the leg-angle model). The system is the same; only its printed form changes.
 
+Singular configuration sets. Where the configuration set itself is singular (rank
+``dF/d(free joints, X, p) < m``: e.g. two operation modes crossing) ``det J`` vanishes, and on
+the leg-angle 3-RPS (``3rps_legs``, whose configurations are both modes) every ``h_k``
+vanishes too, all along the transition curve ``q1 = q4 = 0`` (measured: ``|h_k| <= 1e-10``
+against gradients of ``1e5``): a continuum of roots of every ``S_k``, each with a singular
+Jacobian. No Krawczyk box isolates them and no exclusion removes them: they stay undecided,
+are never counted, and ``complete`` stays False. Cusps of one mode that lie on such a set
+(the 4 OM2 cusps of the 3-RPS slice rho1 = 3) need a formulation of that mode alone.
+
 Search (slice mode): branch and bound over (free joints x D), exclusion by the generated
 interval kernels, contraction of unknowns an equation holds as ``c u^k + r`` (``k = 1, 2``)
 and of free joints an equation holds as ``c ((u + b)^2 - d)`` (``u = -b +- sqrt(d)``),

@@ -362,3 +362,31 @@ def test_3rps_legs_model_is_the_3rps():
             th = [mpmath.mpf(float(v)) for v in s["th"]]
             assert max(abs(v) for v in f(*th, 3, mpmath.mpf("1.9"), 3)) < 1e-12
     assert m.periodic == {"th1", "th2", "th3"}
+
+
+def test_om2_cusps_are_where_the_transition_image_turns():
+    """Exact (sympy): the transition curve T of the slice rho1 = 3 (q = (0, cos f, sin f, 0),
+    a half-turn about a horizontal axis, in both modes; the constraints give px = cos 2f,
+    py = -sin 2f, leg 1 gives pz = +-sqrt(9 - (2 cos 2f - 1)^2)) has joint image
+    (rho2(f), rho3(f)) with rho2 = 3 sqrt 2, rho3 = 3 and d rho2/df = d rho3/df = 0 at
+    f = pi/6: the image of T turns there. T is a fold of OM2 (test above: the OM2 Whitney
+    system converges to this point), so the OM2 cusps the slow test finds are the points
+    where the kernel of OM2's joint map is tangent to T (README, 3-RPS cusps)."""
+    f = sympy.Symbol("f", real=True)
+    c2, s2 = sympy.cos(2 * f), sympy.sin(2 * f)
+    u, v = sympy.Matrix([c2, s2, 0]), sympy.Matrix([s2, -c2, 0])
+    s3 = sympy.sqrt(3)
+    for sign in (1, -1):
+        P = sympy.Matrix([c2, -s2, sign * sympy.sqrt(9 - (2 * c2 - 1) ** 2)])
+        rho = []
+        for ct, st in ((1, 0), (-sympy.Rational(1, 2), s3 / 2), (-sympy.Rational(1, 2), -s3 / 2)):
+            A = sympy.Matrix([ct, st, 0])
+            B = P + ct * u + st * v
+            assert sympy.simplify((B.T * sympy.Matrix([-st, ct, 0]))[0]) == 0   # leg planes
+            rho.append(sympy.sqrt(sympy.expand((B - A).dot(B - A))))
+        at = {f: sympy.pi / 6}
+        assert sympy.simplify(rho[0].subs(at) - 3) == 0
+        assert sympy.simplify(rho[1].subs(at) - 3 * sympy.sqrt(2)) == 0
+        assert sympy.simplify(rho[2].subs(at) - 3) == 0
+        for r in rho[1:]:
+            assert sympy.simplify(sympy.diff(r, f).subs(at)) == 0
