@@ -25,6 +25,8 @@ map and then proves it.
    followed aspect is proved, not every DKP solution of every box (the 3-RPS, whose
    6-unknown Krawczyk test needs joint boxes of a few thousandths, cannot afford a complete
    map around a cusp).
+   ``search="loops"`` tries random closed joint triangles through the joint point instead,
+   the start followed in floating point (no proof) until one ends at the goal.
 3. **Polyline.** Joint point, centres of the shared faces of consecutive boxes of the chain,
    joint point again (each segment lies in one box); straight shortcuts are taken while
    they stay inside the chain's boxes.
@@ -48,7 +50,8 @@ import weakref
 import numpy as np
 import sympy
 
-from .assembly_search import Cells, branch_search, face_polyline, shortcut, shortest_chain
+from .assembly_search import (Cells, branch_search, face_polyline, loop_search, search_box,
+                              shortcut, shortest_chain)
 from .continuation import TimePath, analyse, check_names, parse_path, root_at, track
 from .kinematics import kinematics
 from .solve import UNIQUE
@@ -134,7 +137,7 @@ class AssemblyPath:
         if not self.found:
             return f"<AssemblyPath not found: {self.reason}>"
         cert = "certified" if self.certified else "NOT certified"
-        chain = "given polyline" if self.sheets is None else f"{len(self.sheets)} sheets"
+        chain = "no sheet chain" if self.sheets is None else f"{len(self.sheets)} sheets"
         return (f"<AssemblyPath {cert}: det A {'+' if self.sign > 0 else '-'}, "
                 f"{chain}, {len(self.polyline) - 1} segments; "
                 f"{self.reason}>")
@@ -471,12 +474,19 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
         the start's sign proved on it, linked to the cell it came from by containment (one
         branch). For robots whose complete maps are too expensive (the 3-RPS: every DKP
         solution of every box must be proved, where the path needs one). ``start`` and
-        ``goal`` are then pose dicts.
+        ``goal`` are then pose dicts. ``"loops"``: no map either; ``max_nodes`` random
+        closed joint triangles (joint point, two vertices uniform in ``box``, joint point;
+        seeded, so reproducible) along which the start is followed in floating point at
+        joint steps of at most ``eps`` (:func:`intervalws.assembly_search.loop_search`);
+        the shortest that end at the goal (at most 3) are proved in turn. For robots whose
+        mode-changing loops go far around cusp curves (the 3-PPPS), where cells small
+        enough for Krawczyk are too many.
     certify : bool, prove the path (segments by :func:`intervalws.check_trajectory`)
     simplify : bool, take straight shortcuts inside the chain's boxes (fewer segments)
     tol : float, time tolerance of the segment checks (0 < tol <= 1e-6)
     max_pieces : int, limit of the continuation per segment
-    max_nodes : int, limit of the branch search (``search="branch"``)
+    max_nodes : int, limit of the branch search (``search="branch"``), number of triangles
+        tried (``search="loops"``)
 
     Returns
     -------
@@ -513,11 +523,11 @@ def find_assembly_mode_path(model, joints, *, start, goal, slice=None, box=None,
     from .maps import map_joint_space
     from .model import as_model
     model = as_model(model)
-    if search not in ("map", "branch"):
-        raise ValueError(f"search must be 'map' or 'branch', got {search!r}")
-    if search == "branch":
-        return _find_by_branch(model, joints, start, goal, slice, box, eps, certify,
-                               simplify, tol, max_pieces, max_nodes)
+    if search not in ("map", "branch", "loops"):
+        raise ValueError(f"search must be 'map', 'branch' or 'loops', got {search!r}")
+    if search != "map":
+        return _find_without_map(model, joints, start, goal, slice, box, eps, certify,
+                                 simplify, tol, max_pieces, max_nodes, search)
     if paving is None:
         if box is not None and not isinstance(box, dict):
             raise ValueError(f"box must be a dict name -> (lo, hi), got {box!r}")
@@ -613,9 +623,9 @@ def _finish(res, model, point, q, names, free, cells, boxes, p, simplify, certif
     return res
 
 
-def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simplify, tol,
-                    max_pieces, max_nodes):
-    """``search="branch"``: see :func:`find_assembly_mode_path`."""
+def _find_without_map(model, joints, start, goal, slice_, box, eps, certify, simplify, tol,
+                      max_pieces, max_nodes, search):
+    """``search="branch"`` or ``"loops"``: see :func:`find_assembly_mode_path`."""
     names = list(model.joint_names)
     slice_ = dict(slice_ or {})
     for k in slice_:
@@ -623,24 +633,7 @@ def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simpl
             raise ValueError(f"slice names {k!r}, which is not a joint of {model.name} "
                              f"(expected {names})")
     free = [n for n in names if n not in slice_]
-    if not isinstance(box, dict) or sorted(box) != sorted(free):
-        raise ValueError(f"search='branch' needs box = {{name: (lo, hi)}} for every free "
-                         f"joint {free}, got {box!r}")
-    bx = {}
-    for n in free:
-        try:
-            lo, hi = (float(v) for v in box[n])
-        except (TypeError, ValueError):
-            raise ValueError(f"box[{n!r}] must be (lo, hi), got {box[n]!r}") from None
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"box[{n!r}] must be finite with lo < hi, got {box[n]!r}")
-        bx[n] = (lo, hi)
-    try:
-        h = float(eps)
-    except (TypeError, ValueError):
-        raise ValueError(f"eps must be a number (the cell width), got {eps!r}") from None
-    if not (math.isfinite(h) and h > 0):
-        raise ValueError(f"eps must be positive, got {eps!r}")
+    bx, h = search_box(box, free, eps, search)
 
     class _Frame:                      # what _joint_point checks: slice and box
         meta = {"slice": {k: str(_exact(v, f"slice[{k!r}]")) for k, v in slice_.items()}}
@@ -653,7 +646,7 @@ def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simpl
     p = np.array([float(q[n]) for n in free])
     for what, spec in (("start", start), ("goal", goal)):
         if not isinstance(spec, dict):
-            raise ValueError(f"{what} must be a dict of pose values with search='branch' "
+            raise ValueError(f"{what} must be a dict of pose values with search={search!r} "
                              f"(indices refer to the sheets of a map), got {spec!r}")
     s0 = point.solution(start, "start")
     s1 = point.solution(goal, "goal")
@@ -665,6 +658,9 @@ def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simpl
         res.reason = _opposite(s0, s1)
         return res
     res.sign = s0.sign
+    if search == "loops":
+        return _by_loops(res, model, point, q, names, free, bx, h, p, certify, tol,
+                         max_pieces, max_nodes)
     chain, n_nodes, why = branch_search(point, free, p, bx, h, s0, s1, max_nodes)
     if chain is None:
         res.reason = f"no path found at this resolution: {why}"
@@ -677,6 +673,33 @@ def _find_by_branch(model, joints, start, goal, slice_, box, eps, certify, simpl
                   f"({n_nodes} nodes explored)")
     return _finish(res, model, point, q, names, free, cells, boxes, p, simplify, certify,
                    tol, max_pieces)
+
+
+def _by_loops(res, model, point, q, names, free, bx, h, p, certify, tol, max_pieces,
+              n_loops):
+    """``search="loops"``: the shortest triangles of :func:`loop_search` that reach the goal,
+    proved in turn (at most 3) until one is certified."""
+    polys, tried, why = loop_search(point, free, p, bx, h, res.start, res.goal, n_loops)
+    if not polys:
+        res.reason = f"no path found: {why}"
+        return res
+    res.found = True
+    head = f"loop search: {len(polys)} of {tried} random triangles reach the goal"
+    for k, tri in enumerate(polys):
+        rows = [[q[n] if i in (0, 3) or n not in free else float(tri[i][free.index(n)])
+                 for n in names] for i in range(4)]
+        res.polyline = np.array([[float(v) for v in r] for r in rows])
+        res.reason = f"{head}, triangle {k} of perimeter " \
+            f"{np.linalg.norm(np.diff(tri, axis=0), axis=1).sum():.3g}, 3 segments"
+        if not certify:
+            return res
+        ok, why, res.segments, res.proofs, res.end, _ = _certify(
+            model, point, names, rows, res.start, res.goal, tol, max_pieces)
+        res.certified = ok
+        res.reason += "; " + why
+        if ok:
+            break
+    return res
 
 
 def certify_assembly_mode_path(model, polyline, *, start, goal=None, slice=None, tol=1e-6,
@@ -731,8 +754,8 @@ def certify_assembly_mode_path(model, polyline, *, start, goal=None, slice=None,
     rows = _polyline_rows(names, polyline, slice)
     q = dict(zip(names, rows[0]))
     point = _Point(model, q)
-    s0 = point.solution(_pose_of(start, "start"), "start")
-    s1 = None if goal is None else point.solution(_pose_of(goal, "goal"), "goal")
+    s0 = point.solution(_pose_of(start), "start")
+    s1 = None if goal is None else point.solution(_pose_of(goal), "goal")
     if s1 is not None and not _disjoint(*s0.enclosure, *s1.region, point.periodic):
         raise ValueError("start and goal are the same DKP solution")
     res = AssemblyPath(found=True, reason="given polyline", joints={n: float(q[n]) for n in
@@ -748,61 +771,37 @@ def certify_assembly_mode_path(model, polyline, *, start, goal=None, slice=None,
     return res
 
 
-def _pose_of(spec, what):
+def _pose_of(spec):
     """A pose dict from a dict or a PointSolution (its ``values``)."""
-    if hasattr(spec, "values") and isinstance(getattr(spec, "values"), dict):
-        return spec.values
-    if not isinstance(spec, dict):
-        raise ValueError(f"{what} must be a dict of pose values or a solve_dkp solution, "
-                         f"got {spec!r}")
-    return spec
+    return spec.values if isinstance(getattr(spec, "values", None), dict) else spec
 
 
 def _polyline_rows(names, polyline, slice_):
     """Exact vertices (lists in ``names`` order) of a closed polyline (see
     :func:`certify_assembly_mode_path`)."""
-    fixed = {}
-    for k, v in dict(slice_ or {}).items():
-        if k not in names:
-            raise ValueError(f"slice names {k!r}, which is not a joint (expected {names})")
-        fixed[k] = _exact(v, f"slice[{k!r}]")
+    fixed = {k: _exact(v, f"slice[{k!r}]") for k, v in dict(slice_ or {}).items()}
+    _require_keys({**{n: 0 for n in names}, **fixed}, names, "slice", "joint values", "a joint")
     free = [n for n in names if n not in fixed]
-    if isinstance(polyline, np.ndarray):
-        polyline = [list(r) for r in polyline]
-    try:
-        verts = list(polyline)
-    except TypeError:
-        raise ValueError(f"polyline must be a sequence of vertices, got {polyline!r}") \
-            from None
     rows = []
-    for i, v in enumerate(verts):
+    for i, v in enumerate(list(polyline)):
         what = f"polyline[{i}]"
         if not isinstance(v, dict):
-            try:
-                v = list(v)
-            except TypeError:
-                raise ValueError(f"{what} must be a dict or a row of numbers") from None
-            cols = names if len(v) == len(names) else free
-            if len(v) != len(cols):
+            v = list(np.atleast_1d(np.asarray(v, dtype=object)))
+            if len(v) not in (len(names), len(free)):
                 raise ValueError(f"{what} has {len(v)} values, expected {len(names)} "
                                  f"({names}) or {len(free)} ({free})")
-            v = dict(zip(cols, v))
+            v = dict(zip(names if len(v) == len(names) else free, v))
         _require_keys({**fixed, **v}, names, what, "the joint values", "a joint")
-        row = [_exact(v[n], f"{what}[{n!r}]") if n in v else fixed[n] for n in names]
-        for n, x in zip(names, row):
-            if n in fixed and x != fixed[n]:
-                raise ValueError(f"{what}: {n} = {float(x)} is not on the slice {n} = "
-                                 f"{float(fixed[n])}")
-        rows.append(row)
-    if len(rows) < 3:
-        raise ValueError(f"polyline needs at least 3 vertices (a closed path), got {len(rows)}")
-    if rows[0] != rows[-1]:
-        raise ValueError("polyline must be closed: its first and last vertices (the joint "
-                         "point) must be equal")
-    for i in range(len(rows) - 1):
-        if rows[i] == rows[i + 1]:
-            raise ValueError(f"polyline vertices {i} and {i + 1} are equal (an empty "
-                             f"segment)")
+        rows.append([_exact(v[n], f"{what}[{n!r}]") if n in v else fixed[n] for n in names])
+        off = [n for n in fixed if rows[-1][names.index(n)] != fixed[n]]
+        if off:
+            raise ValueError(f"{what}: {off[0]} is not on the slice {off[0]} = "
+                             f"{float(fixed[off[0]])}")
+        if i and rows[-1] == rows[-2]:
+            raise ValueError(f"polyline vertices {i - 1} and {i} are equal (an empty segment)")
+    if len(rows) < 3 or rows[0] != rows[-1]:
+        raise ValueError(f"polyline must be closed, with at least 3 vertices: its first and "
+                         f"last vertices (the joint point) equal; got {len(rows)} vertices")
     return rows
 
 

@@ -3,7 +3,8 @@ proof of a path is separate (:mod:`intervalws.assembly`).
 
 :func:`shortest_chain` walks a sheet graph (Dijkstra), :func:`branch_search` grows the
 start's branch over a grid of joint cells without a map; :func:`face_polyline` and
-:func:`shortcut` turn a chain of boxes into a joint polyline inside them.
+:func:`shortcut` turn a chain of boxes into a joint polyline inside them;
+:func:`loop_search` tries random closed joint triangles, followed in floating point.
 """
 
 import heapq
@@ -14,7 +15,32 @@ import numpy as np
 from .solve import UNIQUE
 
 __all__ = ["shortest_chain", "face_polyline", "shortcut", "Cells", "CellSheets",
-           "branch_search"]
+           "branch_search", "loop_search", "search_box"]
+
+
+def search_box(box, free, eps, search):
+    """The box (name -> (lo, hi) floats) and the cell width or step of a search without a
+    map, checked (ValueError naming the argument)."""
+    if not isinstance(box, dict) or sorted(box) != sorted(free):
+        raise ValueError(f"search={search!r} needs box = {{name: (lo, hi)}} for every free "
+                         f"joint {free}, got {box!r}")
+    bx = {}
+    for n in free:
+        try:
+            lo, hi = (float(v) for v in box[n])
+        except (TypeError, ValueError):
+            raise ValueError(f"box[{n!r}] must be (lo, hi), got {box[n]!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"box[{n!r}] must be finite with lo < hi, got {box[n]!r}")
+        bx[n] = (lo, hi)
+    try:
+        h = float(eps)
+    except (TypeError, ValueError):
+        raise ValueError(f"eps must be a number (the cell width or step), got {eps!r}") \
+            from None
+    if not (math.isfinite(h) and h > 0):
+        raise ValueError(f"eps must be positive, got {eps!r}")
+    return bx, h
 
 
 def shortest_chain(n, ei, ej, w, src, goals):
@@ -262,3 +288,61 @@ def branch_search(point, free, p, box, h, s0, s1, max_nodes):
         frontier = new
     return None, len(cells), (f"the start's branch (det A {s0.sign:+d}, {len(cells)} cells "
                               f"of width {h}) does not reach the goal inside the box")
+
+
+def loop_search(point, free, p, box, h, s0, s1, n_loops, seed=0, keep=3):
+    """Random closed joint triangles ``p -> a -> b -> p`` (``a``, ``b`` uniform in ``box``,
+    a seeded generator), the start followed on all of them at once by float Newton at joint
+    steps of at most ``h``; a triangle survives while every step converges, moves the pose
+    by less than ``0.1 + 10 h`` and keeps the sign of det dE/dU of the start (no fold
+    crossed, as far as floating point sees), and is kept when its end lies within 1e-6 of
+    the goal (modulo 2 pi in the periodic coordinates). Only guides: the proof is separate.
+
+    Returns (up to ``keep`` polylines of the free joints (4, d), shortest perimeter first,
+    the number of triangles tried, reason when none)."""
+    pb = point.kin.problem
+    m = pb.m
+    d = len(free)
+    jn = list(point.kin.D_names)
+    fi = np.array([jn.index(n) for n in free])
+    rng = np.random.default_rng(seed)
+    lo = np.array([box[n][0] for n in free], float)
+    hi = np.array([box[n][1] for n in free], float)
+    ab = rng.uniform(lo, hi, size=(n_loops, 2, d))
+    pp = np.repeat(np.asarray(p, float)[None, None, :], n_loops, 0)
+    verts = np.concatenate([pp, ab, pp], axis=1)               # (n, 4, d)
+    x = np.repeat((0.5 * s0.enclosure[0] + 0.5 * s0.enclosure[1])[:, None], n_loops, 1)
+    alive = np.ones(n_loops, bool)
+    base = np.repeat(point.d, n_loops, 1)
+
+    def det_sign(D, X):
+        _, ju, _ = pb.point(D, X)
+        return np.sign(np.linalg.det(ju.T.reshape(-1, m, m)))
+
+    sign = det_sign(base[:, :1], x[:, :1])[0]
+    for k in range(3):
+        seg = verts[:, k + 1] - verts[:, k]
+        steps = int(math.ceil(float(np.max(np.linalg.norm(seg, axis=1))) / h))
+        for s in range(1, steps + 1):
+            idx = np.nonzero(alive)[0]
+            if idx.size == 0:
+                return [], n_loops, (f"none of the {n_loops} triangles keeps the start's "
+                                     f"branch without a fold")
+            D = base[:, idx].copy()
+            D[fi] = (verts[idx, k] + (s / steps) * seg[idx]).T
+            xn, ok, _ = pb.newton(D, x[:, idx])
+            ok &= np.all(np.abs(xn - x[:, idx]) < 0.1 + 10 * h, axis=0)
+            if ok.any():
+                ok[ok] &= det_sign(D[:, ok], xn[:, ok]) == sign
+            x[:, idx] = xn
+            alive[idx] = ok
+    g = 0.5 * s1.enclosure[0] + 0.5 * s1.enclosure[1]
+    dx = x - g[:, None]
+    per = point.periodic
+    dx[per] = np.remainder(dx[per] + np.pi, 2 * np.pi) - np.pi
+    hit = np.nonzero(alive & np.all(np.abs(dx) < 1e-6, axis=0))[0]
+    if hit.size == 0:
+        return [], n_loops, (f"{int(alive.sum())} of {n_loops} triangles keep the start's "
+                             f"branch, none ends at the goal")
+    perim = np.linalg.norm(np.diff(verts[hit], axis=1), axis=2).sum(axis=1)
+    return [verts[i] for i in hit[np.argsort(perim)][:keep]], n_loops, ""

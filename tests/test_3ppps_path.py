@@ -7,8 +7,12 @@ found by the oracle (``tests/oracle_3ppps.py``: quaternions, numpy Newton at joi
 0.004). Here each is proved: certified continuation of every segment from the start mode,
 det A < 0 proved along one branch, the end proved to be one DKP solution at P distinct from
 the start. The end mode is compared with the oracle's numpy follow (independent: quaternion
-equations, no library code). CI certifies the first triangle (mode 0 -> 1); with
-``INTERVALWS_SLOW=1`` all three, whose union joins the 4 det A < 0 modes.
+equations, no library code). With ``INTERVALWS_SLOW=1`` all three are certified, and their
+union joins the 4 det A < 0 modes.
+
+``find_assembly_mode_path(search="loops")`` finds such triangles itself (random triangles
+through P, followed in floating point) and proves them: mode 0 -> 1 in CI, 0 -> 1, 2, 3 with
+``INTERVALWS_SLOW=1`` (again joining the 4 modes).
 
 Negative tests: a segment from P that reaches the fold where mode 0 dies (det A = 0; the
 oracle locates it) is refused at that segment, the stop at the oracle's fold time; a loop
@@ -18,6 +22,7 @@ signs give ``found=False``.
 
 import math
 import os
+import re
 
 import numpy as np
 import pytest
@@ -91,13 +96,10 @@ def _certify_loop(model, modes, loop):
     return i, j
 
 
-def test_first_triangle_is_certified(model, modes):
-    """P -> (1.179, -0.303, -0.905) -> (1.018, 1.066, -1.22) -> P takes mode 0 to mode 1."""
-    assert _certify_loop(model, modes, LOOPS_NEG[0]) == (0, 1)
-
-
 @pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: the three triangles, ~30 CPU s")
 def test_three_triangles_join_the_four_modes_of_one_aspect(model, modes):
+    """P -> (1.179, -0.303, -0.905) -> (1.018, 1.066, -1.22) -> P takes mode 0 to mode 1,
+    the others 0 -> 2 and 3 -> 0: their union joins the 4 modes."""
     parent = list(range(4))
 
     def root(a):
@@ -109,6 +111,41 @@ def test_three_triangles_join_the_four_modes_of_one_aspect(model, modes):
         i, j = _certify_loop(model, modes, loop)
         parent[root(i)] = root(j)
     assert len({root(k) for k in range(4)}) == 1
+
+
+BOX = {k: (-1.3, 1.3) for k in ("X3", "Y1", "Z2")}
+
+
+def _search(model, modes, i, j, n_loops):
+    """find_assembly_mode_path(search="loops") from mode i to mode j, checked: certified,
+    the end identified as mode j, and the oracle's follow of the same polyline ends there."""
+    neg, _, qneg = modes
+    res = iw.find_assembly_mode_path(model, P, start=neg[i].values, goal=neg[j].values,
+                                     search="loops", box=BOX, eps=0.01, max_nodes=n_loops)
+    assert res.found and res.certified, res.reason
+    assert res.sign == -1 and len(res.polyline) == 4 and len(res.segments) == 3
+    assert np.array_equal(res.polyline[0], PF) and np.array_equal(res.polyline[-1], PF)
+    assert all(s.singularity_free is True for s in res.segments)
+    assert _mode_of(res, neg) == [j]
+    end = follow(qneg[i], res.polyline)
+    if end is None:                    # a jump at steps of 0.004 (the 0 -> 2 loop): finer
+        end = follow(qneg[i], res.polyline, step=0.001)
+    assert end is not None
+    assert min(np.linalg.norm(end - qneg[j]), np.linalg.norm(end + qneg[j])) < 1e-8
+    return res
+
+
+def test_the_library_finds_and_certifies_a_mode_change(model, modes):
+    """No map: 300 random closed triangles through P (seeded), mode 0 followed in floating
+    point; the shortest that ends at mode 1 is then proved."""
+    res = _search(model, modes, 0, 1, 300)
+    assert re.search(r"\b[1-3] of 300 random triangles reach the goal", res.reason)
+
+
+@pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: three searches and proofs")
+def test_the_library_joins_the_four_modes_by_its_own_search(model, modes):
+    for j in (1, 2, 3):
+        _search(model, modes, 0, j, 2000)
 
 
 def _oracle_fold_time(q, a, b, h=2e-3, levels=3):
@@ -162,7 +199,8 @@ def test_opposite_signs_and_bad_polylines(model, modes):
     neg, pos, _ = modes
     res = iw.certify_assembly_mode_path(model, [P, FOLD_TO, P], start=neg[0], goal=pos[0])
     assert not res.found and not res.certified and "opposite det A signs" in res.reason
-    bad = [([P, FOLD_TO], "at least 3 vertices"), ([P, FOLD_TO, FOLD_TO], "must be closed"),
+    bad = [([P, FOLD_TO], "at least 3 vertices"), ([P, FOLD_TO, FOLD_TO], "are equal"),
+           ([P, FOLD_TO, (0.45, 0, 0.025 + 1e-12)], "must be closed"),
            ([P, P, FOLD_TO, P], "are equal"), ([P, {"X3": 1}, P], "gives no value"),
            ([P, [0.1, 0.2], P], "has 2 values")]
     for poly, msg in bad:
@@ -175,3 +213,20 @@ def test_opposite_signs_and_bad_polylines(model, modes):
     with pytest.raises(ValueError, match="not a DKP solution"):
         iw.certify_assembly_mode_path(model, [P, FOLD_TO, P],
                                       start={"phi": 0.0, "theta": 1.0, "sigma": 0.0})
+
+
+def test_loop_search_without_success_and_bad_input(model, modes):
+    neg, pos, _ = modes
+    res = iw.find_assembly_mode_path(model, P, start=neg[0].values, goal=neg[1].values,
+                                     search="loops", box=BOX, eps=0.01, max_nodes=20)
+    assert not res.found and not res.certified
+    assert res.reason.startswith("no path found: ") and " 20 triangles" in res.reason
+    res = iw.find_assembly_mode_path(model, P, start=neg[0].values, goal=pos[0].values,
+                                     search="loops", box=BOX, eps=0.01, max_nodes=20)
+    assert not res.found and "opposite det A signs" in res.reason
+    with pytest.raises(ValueError, match="search='loops' needs box"):
+        iw.find_assembly_mode_path(model, P, start=neg[0].values, goal=neg[1].values,
+                                   search="loops", eps=0.01)
+    with pytest.raises(ValueError, match="eps must be positive"):
+        iw.find_assembly_mode_path(model, P, start=neg[0].values, goal=neg[1].values,
+                                   search="loops", box=BOX, eps=0)
