@@ -7,8 +7,13 @@ without the library's cusp code:
 
 * multi-start float Newton on the leg-angle cusp system built here with sympy (E = 0,
   det dE/dth = 0, grad det . adj[:, k] = 0 for k = 1, 2, 3), refined by mpmath at 40 digits:
-  no oracle root lies in two certified enclosures, and the oracle finds cusps the library's
-  Newton grid does not (so the certified list is not complete, as ``complete`` says);
+  no oracle root lies in two certified enclosures, every oracle root off the transition
+  curve T (q1 = q4 = 0, where the two modes cross) is certified, and every root on T (a
+  continuum of roots of every column system, with singular Jacobians, no cusp of either
+  mode) lies in an undecided box, never in a certified one (so ``complete`` is False);
+* per mode: the 4 certified cusps are OM1, with their mirror and leg 2 <-> 3 images; the 4
+  OM2 cusps lie on T (Whitney system of 3rps[OM2]; exact check of T's joint image below)
+  and are left undecided, not counted;
 * each certified cusp, mapped to a pose by tests/oracle_3rps.py (P = centroid, unit quaternion
   from the platform frame), is in the operation mode it is reported in, and is a cusp of that
   mode's quaternion model (3rps[OM1] or 3rps[OM2]: the 6 equations in px, py, pz and three
@@ -225,10 +230,11 @@ def test_3rps_cusps_per_mode_match_independent_solvers(legs_cusps):
                        for c, j in enumerate(cols))]
         assert len(hits) <= 1, p
         matched |= set(hits)
-    # the oracle (4^5 starts) finds cusps that the library's Newton grid misses (measured:
-    # 6 oracle cusps, 2 of them certified, e.g. (rho2, rho3) = (0.428, 0.440), (1.012,
-    # 0.949), (1.934, 2.234), (3.004, 4.209) are not): complete is rightly False. Both find
-    # the cusp of the assembly-mode path.
+    # the oracle (4^5 starts) finds 6 roots, 2 of them certified; the other 4, (rho2, rho3) =
+    # (0.428, 0.440), (1.012, 0.949), (1.934, 2.234), (3.004, 4.209), lie on the transition
+    # curve T, a continuum of roots of the leg-angle system and no cusps of either mode
+    # (_check_transition_roots): complete is rightly False. Both find the cusp of the
+    # assembly-mode path.
     assert any(abs(p[3] - CUSP[0]) < 1e-3 and abs(p[4] - CUSP[1]) < 1e-3 for p in oracle)
     assert matched
     # each certified cusp: its mode, and a cusp of that mode's quaternion model
