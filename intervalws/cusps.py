@@ -53,7 +53,7 @@ Singular configuration sets. Where the configuration set itself is singular (ran
 ``dF/d(free joints, X, p) < m``: e.g. two operation modes crossing) ``det J`` vanishes, and on
 the leg-angle 3-RPS (``3rps_legs``, whose configurations are both modes) every ``h_k``
 vanishes too, all along the transition curve ``q1 = q4 = 0`` (measured: ``|h_k| <= 1e-10``
-against gradients of ``1e5``): a continuum of roots of every ``S_k``, each with a singular
+against gradients of ``1e3`` to ``6e5``, rounding level): a continuum of roots of every ``S_k``, each with a singular
 Jacobian. No Krawczyk box isolates them and no exclusion removes them: they stay undecided,
 are never counted, and ``complete`` stays False. Cusps of one mode that lie on such a set
 (the 4 OM2 cusps of the 3-RPS slice rho1 = 3) need a formulation of that mode alone.
