@@ -16,6 +16,7 @@ legend, labelled axes), ``design_map.npz`` and ``summary.json``.
 
 import json
 import os
+import re
 
 from .cli_args import add_command, assignment, named, span
 from .errors import InputError
@@ -35,7 +36,11 @@ def add_design_command(sub, common=None):
                    metavar="NAME=LO:HI", help="a design coordinate and its range (repeat)")
     d.add_argument("--slice", type=assignment, action="append", default=[],
                    metavar="NAME=VALUE", help="a fixed joint (repeat)")
-    d.add_argument("--quantity", default="cusps", help="cusps (default)")
+    d.add_argument("--quantity", default="cusps", choices=("cusps", "dkp_max", "aspects"),
+                   help="cusps (default: cusp points in the free-joint plane) or dkp_max "
+                        "(the maximum number of DKP solutions over generic free joints: "
+                        "certified where a proven lower bound reaches the Bezout bound); "
+                        "aspects is refused with the reason")
     d.add_argument("--eps", type=float, default=0.05, help="minimum design box width")
     d.add_argument("--method", default="regions", choices=("regions", "sheets"),
                    help="regions (default: counts per component free of the "
@@ -70,7 +75,24 @@ def summary(p):
                 area=area, certified_share=float(vol[p.count >= 0].sum() / area),
                 area_by_count=counts, undecided_area=float(vol[p.count < 0].sum()),
                 elapsed_s=p.meta.get("elapsed_s"),
+                **_dkp_summary(p, vol),
                 task_seconds_total=float(sum(p.meta.get("task_seconds", []))))
+
+
+def _dkp_summary(p, vol):
+    """dkp_max maps: the Bezout bound and the area per proven lower bound of the maximum."""
+    import numpy as np
+    if "dkp_max_lower" not in p.meta:
+        return {}
+    low = np.asarray(p.meta["dkp_max_lower"])
+    return dict(bezout_bound=p.meta.get("bezout_bound"),
+                area_by_lower_bound={str(int(k)): float(vol[low == k].sum())
+                                     for k in np.unique(low[low >= 0])})
+
+
+LABELS = dict(cusps=("cusps", "certified number of cusps"),
+              dkp_max=("DKP solutions (max)", "certified max. number of DKP solutions\n"
+                       "over generic free joints"))
 
 
 def draw(p, path, title=None):
@@ -83,12 +105,13 @@ def draw(p, path, title=None):
     arts = plot_paving(p, ax=ax, color_by="count", equal=False)
     leg = arts[-1] if arts and hasattr(arts[-1], "get_texts") else None
     q = p.meta.get("quantity", "cusps")
+    word, heading = LABELS.get(q, (q, f"certified number of {q}"))
     if leg is not None:
         for t in leg.get_texts():
-            t.set_text(t.get_text().replace(" solutions", f" {q}").replace(" solution", f" {q}"))
-        leg.set_title(f"certified number of {q}")
+            t.set_text(re.sub(r" solutions?\b", f" {word}", t.get_text()))
+        leg.set_title(heading)
     sl = ", ".join(f"{k} = {v}" for k, v in (p.meta.get("slice") or {}).items())
-    ax.set_title(title or f"{p.meta.get('model')}: {q} per design box"
+    ax.set_title(title or f"{p.meta.get('model')}: {word} per design box"
                  + (f" ({sl})" if sl else ""), fontsize="medium")
     fig.tight_layout()
     fig.savefig(path, dpi=130)

@@ -60,12 +60,71 @@ task, which is all the argument needs, and the arrays do not depend on who runs 
 Designs near ``Sigma`` (the 0 / 16 transition curve, the line b = 1) stay undecided: no
 count is constant across them.
 
-``"dkp_max"`` and ``"aspects"`` are not implemented yet (``NotImplementedError``).
+Quantity ``"dkp_max"``
+----------------------
+Definition: for a design ``d``, ``dkp_max(d)`` is the maximum, over the values ``q`` of the
+free joints (the joints neither in ``slice`` nor in ``design``, within their limits) that are
+GENERIC -- off the characteristic set ``Sigma_d`` (every DKP solution in the model's search
+domain ``D`` (pose box + passive bounds) is regular, none on a face of ``D``) -- of the
+number ``N(d, q)`` of DKP solutions in ``D``. The count of a design box is ``dkp_max``
+when it is proved the same for every design of the box, else -1; the proven lower bound
+is kept per box in ``paving.meta["dkp_max_lower"]`` (saved with the paving; -1: none) and
+the upper bound in ``paving.meta["bezout_bound"]``.
+
+* Upper bound ``B`` (every design, every generic q): the DKP equations (pose + passive
+  unknowns, the design and joints as symbolic coefficients) are rewritten with sin/cos of
+  each angle ``u`` as two unknowns ``s_u, c_u`` plus ``s_u^2 + c_u^2 - 1 = 0``
+  (:func:`bezout_bound`, exactly with sympy; allowed when ``u`` is periodic or bounded within
+  one turn, so that ``u -> (c_u, s_u)`` is one-to-one, and ``u`` appears nowhere else); the
+  result must be polynomial in the unknowns, else ``dkp_max`` is refused (``InputError``
+  with the reason). ``B`` is the product of the total degrees. By the refined Bezout theorem
+  (Fulton, Intersection Theory, 12.3.1) a square polynomial system has at most ``B``
+  ISOLATED solutions in C^n, for every value of its coefficients. At a generic ``q`` every
+  solution in ``D`` is regular; a regular solution of the trigonometric system is a regular,
+  hence isolated, solution of the polynomial one (if its Jacobian killed (w, a, b), the
+  circle row forces (a, b) = lambda (-s_u, c_u), and (w, lambda) would be a kernel vector of
+  the trigonometric Jacobian), and distinct solutions stay distinct. So ``N(d, q) <= B``.
+* Lower bound ``N`` (every design of a box): for a joint point ``q``, the sheet engine
+  certifies ``N`` Krawczyk sheets over the parameter box (design box) x {q} and excludes the
+  rest of ``D``; each sheet's enclosure must lie inside the open domain in every bounded
+  coordinate (eliminated unknowns included). Krawczyk's uniqueness test proves every
+  solution regular, so ``q`` is generic for every design of the box and ``dkp_max(d) >=
+  N``. The joint points tried: those that reached ``B`` on earlier boxes of the task (a
+  pool), then the deepest points of the largest certified point counts on a joint grid at
+  the box's centre (``DKP_GRID_POINTS``; points chosen by floats only steer, the proof is
+  the certification over the box). A box at eps that has not reached ``B`` is cut into
+  ``DKP_REFINE``^d sub-boxes, each certified with its own joint point: every design lies in
+  one, so the smallest sub-box bound holds for the box.
+* ``count = B`` where ``N == B`` (then ``dkp_max = B`` is proved), else -1 with ``N`` kept.
+  A certified count above ``B`` would contradict the theorem: it raises.
+
+For ``rpr2prr_design`` at ``rho1 = r``: x, y, S2, S3 are linear, ``phi`` gives s, c: degrees
+2, 1, 1, 1, 1 and the circle 2, so ``B = 4``; geometrically the point (x, y) = (u - cos
+phi, v - b sin phi) (u = L2 cos alpha3, v = L2 sin alpha2) runs on an ellipse of
+semi-axes 1 and b that meets the circle of radius r in at most 4 points. At r = 1 the
+4-solution regions of the joint torus are thin (near alpha3 = +-pi/2: 0 < |v| < |b - 1|),
+and at b = 1 the ellipse is a circle: at most 2 solutions, so the boxes at b = 1 and a band
+around it keep -1 with the lower bound 2.
+
+Quantity ``"aspects"`` (refused)
+--------------------------------
+Certifying the number of aspects of a design needs a proof that no aspect hides inside the
+undecided band around the singular set: every connected component of the regular
+configurations must contain a certified box. A paving shows the components it certifies,
+never that none is missed (a thin one may lie inside the undecided band). The same
+hidden-region problem prevents bounding ``dkp_max`` from above by a paving of the joint
+space, which is why ``dkp_max`` uses the Bezout bound; the aspects have no such bound here,
+so ``design_map(..., quantity="aspects")`` raises ``NotImplementedError`` with this reason.
 
 Distribution
 ------------
 The design box is cut into a fixed grid of sub-boxes (tasks), each paved on its own (its own
-dyadic frame); the leaves are concatenated in task order, so the arrays are the same whoever
+dyadic frame). By default the task edges are the multiples of a 1-2-5 step about 16 eps wide
+(1 at eps 0.05) inside the design range, with partial first and last tasks
+(:func:`aligned_edges`): round designs such as b = 1 (degenerate for ``rpr2prr_design``)
+lie on task edges, not inside a task's boxes; the edges are the doubles nearest the round
+decimals, the same on every machine. ``grid=`` (an int or one per coordinate) cuts equal
+tasks instead; the leaves are concatenated in task order, so the arrays are the same whoever
 runs the tasks: serially (``processes=1``), on local processes (``ProcessPoolExecutor``, the
 default; a pool broken by a dead worker is rebuilt and its lost tasks resubmitted), or on a
 ``dask.distributed`` Client (``client=``, a Client or a scheduler address; tasks submitted
@@ -96,6 +155,7 @@ import sympy
 
 from .exact import float_bounds
 from .errors import InputError
+from .design_dkp import dkp_leaves, dkp_system
 from .model import as_model, full_circles
 
 __all__ = ["design_map", "design_system", "task_results", "QUANTITIES"]
@@ -103,6 +163,14 @@ __all__ = ["design_map", "design_system", "task_results", "QUANTITIES"]
 QUANTITIES = ("cusps", "dkp_max", "aspects")
 _SYSTEMS = {}           # per process: (model key, design, slice) -> (System, info)
 METHODS = ("regions", "sheets")
+ASPECTS_REFUSED = (
+    "quantity 'aspects' is not implemented yet in design_map: certifying the number of "
+    "aspects of a design needs a proof that no aspect hides inside the undecided band around "
+    "the singular set, i.e. that every connected component of the regular configurations "
+    "(det A != 0, det B != 0) contains a certified box; a paving shows the components it "
+    "certifies, never that none is missed (a thin one may lie inside the undecided band). "
+    "The same hidden-region problem bounds dkp_max from above, which is why dkp_max uses the "
+    "refined Bezout bound instead of a paving; the aspects have no such bound here")
 # rel_scale of the paver = this x eps (per design coordinate): the joint/pose boxes of a design
 # box of width w are bisected down to about (w / (INNER_REL_SCALE eps)) x their domain (half
 # that at eps), independent of the task grid. 200: measured on rpr2prr_design (40 was not
@@ -113,6 +181,8 @@ INNER_REL_SCALE = 200.0
 # at 200, same certified share (86.5 / 87.2 %); b in [1.8, 2.3] x L2 in [1.5, 2] 100 %
 REGIONS_REL_SCALE = 50.0
 REL_SCALE = dict(regions=REGIONS_REL_SCALE, sheets=INNER_REL_SCALE)
+# default tasks: a 1-2-5 step about this many eps wide (aligned_edges)
+TASK_EPS = 16
 
 
 def _number(v, what):
@@ -181,17 +251,14 @@ def design_system(model, names, slice_, quantity="cusps"):
     model = as_model(model)
     if quantity not in QUANTITIES:
         raise InputError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
-    if quantity != "cusps":
-        why = dict(dkp_max="a certified form would pave the joint x design box with the "
-                   "regions engine and report the largest certified count (a lower bound of "
-                   "the maximum); it is not written",
-                   aspects="aspects need per-sheet signs, which the design system does not "
-                   "carry").get(quantity, "")
-        raise NotImplementedError(f"quantity {quantity!r} is not implemented yet in "
-                                  f"design_map (only 'cusps'): {why}")
+    if quantity == "aspects":
+        raise NotImplementedError(ASPECTS_REFUSED)
     key = (model.name, tuple(sorted(model.parameters.items())), tuple(names),
-           tuple(sorted((k, str(v)) for k, v in slice_.items())))
+           tuple(sorted((k, str(v)) for k, v in slice_.items())), quantity)
     if key in _SYSTEMS:
+        return _SYSTEMS[key]
+    if quantity == "dkp_max":
+        _SYSTEMS[key] = dkp_system(model, names, slice_)
         return _SYSTEMS[key]
     ps = model.parameter_symbols
     subs = {s: model.parameters[n] for n, s in ps.items() if n not in names}
@@ -232,18 +299,50 @@ def design_system(model, names, slice_, quantity="cusps"):
 # tasks
 # ----------------------------------------------------------------------------------------
 
+def nice_step(width):
+    """The 1-2-5 step (m 10^e, m in 1, 2, 5) nearest ``width`` in ratio: (m, e)."""
+    e = math.floor(math.log10(width))
+    best = None
+    for ee in (e - 1, e, e + 1):
+        for m in (1, 2, 5):
+            r = abs(math.log(m * 10.0 ** ee / width))
+            if best is None or r < best[0] - 1e-12:
+                best = (r, m, ee)
+    return best[1], best[2]
+
+
+def _round_value(k, m, e):
+    """The double nearest the decimal k m 10^e (exact integers, one rounding)."""
+    return float(k * m) * 10.0 ** e if e >= 0 else float(k * m) / 10.0 ** (-e)
+
+
+def aligned_edges(lo, hi, eps):
+    """Task edges of one design coordinate: ``lo``, the multiples of a 1-2-5 step about
+    ``TASK_EPS`` eps wide strictly inside (lo, hi), and ``hi`` (partial first and last
+    tasks), so that round values (b = 1, ...) fall on task edges. The edges are the doubles
+    nearest the round decimals, the same on every machine."""
+    m, e = nice_step(TASK_EPS * eps)
+    step = m * 10.0 ** e
+    k0, k1 = math.floor(lo / step) - 1, math.ceil(hi / step) + 1
+    inner = [v for v in (_round_value(k, m, e) for k in range(k0, k1 + 1)) if lo < v < hi]
+    return np.array([lo] + inner + [hi], float)
+
+
 def _grid(names, lo, hi, eps, grid):
+    """(tasks per coordinate, [(task lo, task hi)]): ``grid`` None (default) aligns the task
+    edges on round values (:func:`aligned_edges`); an int or one int per coordinate cuts
+    each coordinate into that many equal tasks."""
     if grid is None:
-        n = [max(1, int(math.ceil((h - l) / (16 * e)))) for l, h, e in zip(lo, hi, eps)]
-    elif isinstance(grid, int):
-        n = [grid] * len(names)
+        edges = [aligned_edges(l, h, e) for l, h, e in zip(lo, hi, eps)]
+        n = [len(e) - 1 for e in edges]
     else:
-        n = [int(g) for g in grid]
-    if len(n) != len(names) or min(n) < 1:
-        raise InputError(f"grid must be a positive int or one per design coordinate, got {grid!r}")
-    edges = [np.linspace(l, h, k + 1) for l, h, k in zip(lo, hi, n)]
-    for e, l, h in zip(edges, lo, hi):
-        e[0], e[-1] = l, h
+        n = [grid] * len(names) if isinstance(grid, int) else [int(g) for g in grid]
+        if len(n) != len(names) or min(n) < 1:
+            raise InputError(f"grid must be a positive int or one per design coordinate, "
+                             f"got {grid!r}")
+        edges = [np.linspace(l, h, k + 1) for l, h, k in zip(lo, hi, n)]
+        for e, l, h in zip(edges, lo, hi):
+            e[0], e[-1] = l, h
     tasks = []
     for idx in np.ndindex(*n):
         tasks.append(([float(edges[j][i]) for j, i in enumerate(idx)],
@@ -259,11 +358,20 @@ def _run_task(spec):
             f.write(str(os.getpid()))
         os._exit(17)                      # test hook: this worker dies in the middle of a run
     from .paver import pave
+    from .paving import INSIDE, OUTSIDE, UNDECIDED
     from .regions import pave_regions
     t0, c0 = time.perf_counter(), time.process_time()
-    system, _ = design_system(spec["model"], spec["names"], spec["slice"], spec["quantity"])
+    system, info = design_system(spec["model"], spec["names"], spec["slice"],
+                                 spec["quantity"])
     lo, hi = np.array(spec["lo"]), np.array(spec["hi"])
     method = spec.get("method", "regions")
+    if spec["quantity"] == "dkp_max":
+        lower, upper, count, lowb = dkp_leaves(system, info, lo, hi, np.array(spec["eps"]))
+        status = np.where(count == 0, OUTSIDE, np.where(lowb > 0, INSIDE, UNDECIDED))
+        return dict(task=spec["task"], lower=lower, upper=upper, status=status.astype(np.int8),
+                    count=count, lower_bound=lowb, complete=True,
+                    seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+                    pid=os.getpid())
     engine = pave_regions if method == "regions" else pave
     p = engine(system, lo, hi, np.array(spec["eps"]), variables=spec["names"],
                rel_scale=REL_SCALE[method] * np.array(spec["eps"]))
@@ -408,6 +516,8 @@ def _results_of(paving, tasks):
             out[i] = dict(task=i, lower=paving.lower[sel], upper=paving.upper[sel],
                           status=paving.status[sel], count=paving.count[sel], complete=True,
                           seconds=0.0)
+            if "dkp_max_lower" in paving.meta:
+                out[i]["lower_bound"] = np.asarray(paving.meta["dkp_max_lower"])[sel]
     return out
 
 
@@ -441,8 +551,10 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
     design : dict name -> (lo, hi): model parameters (or joints: a joint given a range is a
         design coordinate too, e.g. rho1) and their ranges
     slice : dict joint -> value, the joints fixed (the others, two for "cusps", are free)
-    quantity : "cusps" (number of cusp points in the free-joint plane); "dkp_max" and
-        "aspects" raise NotImplementedError (not implemented yet)
+    quantity : "cusps" (number of cusp points in the free-joint plane), "dkp_max" (the
+        maximum number of DKP solutions over generic free joints; certified where a proven
+        lower bound reaches the Bezout bound, the lower bounds in
+        ``meta["dkp_max_lower"]``); "aspects" raises NotImplementedError with the reason
     eps : float or one per design coordinate: minimum width of a design box
     client : a dask.distributed Client (or a scheduler address) to run the tasks on
     processes : number of local worker processes when no client is given (default: the
@@ -450,7 +562,9 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
     time_limit : seconds; unfinished tasks are left PENDING (one box each), resumable
     resume : an incomplete Paving returned by design_map: run only its unfinished tasks
     progress : tqdm progress bar over tasks
-    grid : tasks per design coordinate (int or list); default ceil(width / (16 eps))
+    grid : tasks per design coordinate (int or list: equal tasks); default None: task edges
+        on the multiples of a 1-2-5 step about 16 eps wide (e.g. 1 at eps 0.05), partial
+        first and last tasks, so that round designs (b = 1) lie on task edges
     method : "regions" (default: the regions engine, counts constant on components of design
         boxes free of the characteristic set, see above) or "sheets" (the per-box Krawczyk
         sheet engine, kept for comparison)
@@ -527,9 +641,10 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
         r = results.get(i)
         if r is None:
             parts.append((np.array([a]), np.array([b]), np.array([PENDING], np.int8),
-                          np.array([-1], np.int32)))
+                          np.array([-1], np.int32), np.array([-1], np.int32)))
         else:
-            parts.append((r["lower"], r["upper"], r["status"], r["count"]))
+            parts.append((r["lower"], r["upper"], r["status"], r["count"],
+                          r.get("lower_bound", np.full(len(r["count"]), -1, np.int32))))
     lower = np.vstack([p[0] for p in parts])
     upper = np.vstack([p[1] for p in parts])
     pav = Paving.from_boxes(lower, upper, status=np.concatenate([p[2] for p in parts]),
@@ -548,9 +663,15 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
         design=dict(model_file=model.file if os.path.exists(str(model.file)) else model.name,
                     design={k: [float(a), float(b)] for k, a, b in zip(names, lo, hi)},
                     slice={k: str(v) for k, v in sl.items()}, quantity=quantity,
-                    eps=eps_v.tolist(), grid=list(n), method=method),
+                    eps=eps_v.tolist(), grid=list(n) if grid is not None else None,
+                    method=method),
         method=method, system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
         task_seconds=task_s, task_cpu_seconds=task_cpu, executor=executor,
         elapsed_s=time.perf_counter() - t0)
+    if quantity == "dkp_max":
+        # per box: the proven lower bound of the maximum (count = it when it reaches the
+        # Bezout bound, else -1); saved with the paving
+        pav.meta["dkp_max_lower"] = np.concatenate([p[4] for p in parts]).astype(int).tolist()
+        pav.meta["bezout_bound"] = info["bezout_bound"]
     _TASK_RESULTS[pav] = results
     return pav

@@ -218,7 +218,7 @@ def test_bad_input(kw, msg):
 
 
 def test_not_implemented_quantities():
-    for q in ("dkp_max", "aspects"):
+    for q in ("aspects",):
         with pytest.raises(NotImplementedError, match="not implemented yet"):
             design_map(MODEL, {"b": (1, 2)}, slice=SLICE, quantity=q, processes=1)
 
@@ -350,3 +350,118 @@ def test_slow_full_map_85_percent_and_5000_designs():
     assert share >= 0.85, share
     checked, skipped = _agree_at_random_designs(p, 5000, 85)
     assert skipped < 50
+
+
+# -- quantity "dkp_max" --------------------------------------------------------------------
+# Independent oracle: for a design (b, L2) at rho1 and joints (a2, a3), the DKP solutions are
+# the roots phi of g(phi) = (u - cos phi)^2 + (v - b sin phi)^2 - rho1^2, u = L2 cos a3,
+# v = L2 sin a2; with t = tan(phi / 2), (1 + t^2)^2 g is the quartic
+#   (A + 2u + 1) t^4 - 4vb t^3 + (2A - 2 + 4b^2) t^2 - 4vb t + (A - 2u + 1),
+# A = u^2 + v^2 - rho1^2 (phi = pi is t = infinity: a vanishing leading coefficient), solved
+# by numpy (companion eigenvalues) at many joint values at once.
+
+def oracle_dkp_counts(b, L2, rho1, a2, a3):
+    """Number of real DKP roots at each joint (a2[i], a3[i]); -1 where a root is ambiguous
+    (imaginary part neither clearly 0 nor clearly not, or two real roots closer than 1e-6,
+    or a root near phi = pi)."""
+    u, v = L2 * np.cos(a3), L2 * np.sin(a2)
+    A = u * u + v * v - rho1 * rho1
+    c = np.stack([A + 2 * u + 1, -4 * v * b + 0 * u, 2 * A - 2 + 4 * b * b + 0 * u,
+                  -4 * v * b + 0 * u, A - 2 * u + 1], axis=1)
+    good = np.abs(c[:, 0]) > 1e-6 * np.abs(c).max(axis=1)
+    comp = np.zeros((len(u), 4, 4))
+    comp[:, 0, :] = -c[:, 1:] / np.where(good, c[:, 0], 1.0)[:, None]
+    comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
+    t = np.linalg.eigvals(comp)
+    im = np.abs(t.imag) / (1 + np.abs(t))
+    real = im < 1e-9
+    good &= np.all(real | (im > 1e-5), axis=1)
+    gaps = np.diff(np.sort(np.where(real, np.arctan(t.real), np.nan), axis=1), axis=1)
+    good &= ~np.any(np.isfinite(gaps) & (gaps < 1e-6), axis=1)
+    n = real.sum(axis=1)
+    # the pose and passive joints of every root stay inside the model's bounds
+    phi = 2 * np.arctan(np.where(real, t.real, 0.0))
+    x, y = u[:, None] - np.cos(phi), v[:, None] - b * np.sin(phi)
+    S2 = x - L2 * np.cos(a2)[:, None] + b * np.cos(phi)
+    S3 = y - L2 * np.sin(a3)[:, None] + np.sin(phi)
+    inb = (np.abs(x) < 3.5) & (np.abs(y) < 3.5) & (np.abs(S2) < 9) & (np.abs(S3) < 7.5)
+    assert np.all(inb | ~real)
+    return np.where(good, n, -1)
+
+
+def _dkp_oracle_max(b, L2, rho1, rng, n=40_000):
+    a2, a3 = rng.uniform(-np.pi, np.pi, (2, n))
+    c = oracle_dkp_counts(b, L2, rho1, a2, a3)
+    return int(c.max()), int(np.sum(c == c.max()))
+
+
+def _check_dkp_map(p, n, seed):
+    bound = p.meta["bezout_bound"]
+    low = np.asarray(p.meta["dkp_max_lower"])
+    assert bound == 4 and len(low) == len(p)
+    assert set(np.unique(p.count)) <= {-1, 4}
+    assert np.all(low <= bound) and np.all((p.count < 0) | (low == p.count))
+    rng = np.random.default_rng(seed)
+    vol = p.box_volumes()
+    idx = np.nonzero(low >= 0)[0]
+    for i in rng.choice(idx, n, p=vol[idx] / vol[idx].sum()):
+        x = rng.uniform(p.lower[i], p.upper[i])
+        top, hits = _dkp_oracle_max(x[0], x[1], 1.0, rng)
+        assert top <= bound                           # none with more than the bound
+        if p.count[i] >= 0:
+            assert top == p.count[i] and hits > 0, (x, top, p.count[i])
+        else:
+            assert top >= low[i], (x, top, low[i])
+
+
+def test_dkp_max_certified_against_oracle():
+    p = design_map(MODEL, {"b": (2.0, 2.1), "L2": (1.5, 1.6)}, slice=SLICE,
+                   quantity="dkp_max", eps=0.05, processes=1)
+    assert p.complete and p.meta["quantity"] == "dkp_max"
+    assert p.box_volumes()[p.count == 4].sum() > 0.5 * 0.01
+    _check_dkp_map(p, 3, 4)
+    # the oracle itself: 4 roots at a joint of the thin 4-solution region (a3 = pi / 2,
+    # 0 < |v| < b - 1), 2 at a generic one, agreeing with a dense scan of g's sign changes
+    for a2, a3, n in ((0.3, np.pi / 2, 4), (1.0, 0.4, 2)):
+        assert oracle_dkp_counts(2.0, 1.5, 1.0, np.array([a2]), np.array([a3]))[0] == n
+        ph = np.linspace(-np.pi, np.pi, 20001)
+        g = (1.5 * np.cos(a3) - np.cos(ph)) ** 2 + (1.5 * np.sin(a2) - 2 * np.sin(ph)) ** 2 - 1
+        assert np.sum(np.sign(g[1:]) != np.sign(g[:-1])) == n
+
+
+def test_dkp_max_refused_without_bezout_form():
+    import sympy
+    x, y, q, r, L = sympy.symbols("x y q r L")
+    base = dict(name="nobezout", pose=[x, y], joints=[q, r], parameters={"L": 1},
+                bounds={"x": [-2, 2], "y": [-2, 2]}, joint_limits={"q": [-3, 3], "r": [-3, 3]})
+    m = iw.Model.from_sympy(equations=[q - L * sympy.exp(x) - y, r - y], **base)
+    with pytest.raises(InputError, match="needs an upper bound.*not polynomial"):
+        design_map(m, {"L": (1, 2)}, quantity="dkp_max", processes=1)
+    base["bounds"] = {"x": [-4, 4], "y": [-2, 2]}
+    m = iw.Model.from_sympy(equations=[q - L * sympy.sin(x) - y, r - y], **base)
+    with pytest.raises(InputError, match="not one-to-one"):
+        design_map(m, {"L": (1, 2)}, quantity="dkp_max", processes=1)
+
+
+def test_cli_design_dkp_max(tmp_path):
+    import io
+    import json
+    from intervalws.cli import main
+    buf = io.StringIO()
+    rc = main(["design", MODEL, "--param", "b=2.0:2.05", "--param", "L2=1.5:1.55", "--slice",
+               "rho1=1", "--quantity", "dkp_max", "--processes", "1", "--out", str(tmp_path)],
+              out=buf)
+    assert rc == 0 and "certified" in buf.getvalue()
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["quantity"] == "dkp_max" and s["bezout_bound"] == 4
+    assert sum(s["area_by_lower_bound"].values()) <= s["area"] + 1e-12
+    assert (tmp_path / "design_map.png").stat().st_size > 1000
+
+
+@pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: a larger dkp_max window, 200 designs")
+def test_slow_dkp_max_window():
+    p = design_map(MODEL, {"b": (1.5, 2.5), "L2": (1.0, 2.0)}, slice=SLICE,
+                   quantity="dkp_max", eps=0.05, processes=2)
+    assert p.complete
+    assert p.box_volumes()[p.count == 4].sum() > 0.8 * 1.0
+    _check_dkp_map(p, 200, 40)
