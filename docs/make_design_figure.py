@@ -32,7 +32,7 @@ SLICES = (0.3, 0.6, 0.9, 1.0, 1.2, 1.5, 2.0, 2.8)
 
 def compute2d(out):
     import intervalws as iw
-    p = iw.design_map(MODEL, BOX2, slice={"rho1": 1}, eps=0.05, grid=(23, 4), progress=True)
+    p = iw.design_map(MODEL, BOX2, slice={"rho1": 1}, eps=0.05, progress=True)  # default grid
     p.save(out)
     return p
 

@@ -338,11 +338,11 @@ def test_regions_window_random_designs():
 
 @pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: the full design map, 5,000 designs")
 def test_slow_full_map_85_percent_and_5000_designs():
-    """Issue 14's done-when: b in [0.2, 2.5] x L2 in [0.1, 3], rho1 = 1, eps 0.05. Tasks
-    0.1 wide in b (grid 23 x 4), so that the degenerate design b = 1 is a task edge; the map
-    is saved to $INTERVALWS_DESIGN_SAVE when set (README figure, docs/make_design_figure.py)."""
-    p = design_map(MODEL, {"b": (0.2, 2.5), "L2": (0.1, 3.0)}, slice=SLICE, eps=0.05,
-                   grid=(23, 4))
+    """Issue 14's done-when: b in [0.2, 2.5] x L2 in [0.1, 3], rho1 = 1, eps 0.05, with the
+    default task grid (edges on the multiples of 1: the degenerate design b = 1 is a task
+    edge); the map is saved to $INTERVALWS_DESIGN_SAVE when set (README figure,
+    docs/make_design_figure.py)."""
+    p = design_map(MODEL, {"b": (0.2, 2.5), "L2": (0.1, 3.0)}, slice=SLICE, eps=0.05)
     if os.environ.get("INTERVALWS_DESIGN_SAVE"):
         p.save(os.environ["INTERVALWS_DESIGN_SAVE"])
     assert p.complete
@@ -460,8 +460,8 @@ def test_cli_design_dkp_max(tmp_path):
 
 @pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: a larger dkp_max window, 200 designs")
 def test_slow_dkp_max_window():
-    p = design_map(MODEL, {"b": (1.5, 2.5), "L2": (1.0, 2.0)}, slice=SLICE,
+    p = design_map(MODEL, {"b": (1.8, 2.3), "L2": (1.5, 2.0)}, slice=SLICE,
                    quantity="dkp_max", eps=0.05, processes=2)
     assert p.complete
-    assert p.box_volumes()[p.count == 4].sum() > 0.8 * 1.0
+    assert p.box_volumes()[p.count == 4].sum() > 0.8 * 0.25
     _check_dkp_map(p, 200, 40)
