@@ -22,6 +22,7 @@ from .assembly import find_assembly_mode_path, certify_assembly_mode_path, Assem
 from .report import report
 from .setinv import pave_set, SetPaving
 from .cusps import cusps, cusp_system, CuspResult, CuspCurves
+from .cusp_whitney import certify_cusps
 from .characteristic import characteristic_surfaces, CharacteristicSets
 from .accuracy import accuracy, AccuracyResult, AccuracyMap, condition_map, ConditionMap
 from .export import export
@@ -38,7 +39,7 @@ __all__ = [
     "solve_dkp", "solve_ikp", "PointSolutions",
     "accuracy", "AccuracyResult", "AccuracyMap", "condition_map", "ConditionMap",
     "cusps", "cusp_system", "CuspResult", "CuspCurves", "characteristic_surfaces",
-    "CharacteristicSets",
+    "CharacteristicSets", "certify_cusps",
     "design_map",
     "__version__",
 ]

@@ -396,3 +396,75 @@ def test_om2_cusps_are_where_the_transition_image_turns():
         assert sympy.simplify(rho[2].subs(at) - 3) == 0
         for r in rho[1:]:
             assert sympy.simplify(sympy.diff(r, f).subs(at)) == 0
+
+
+# the 4 OM2 cusps read off to one decimal (px, py, pz, q1, q2, q3 and rho2, rho3): start
+# points of iw.certify_cusps; the random-start search (slow test below) finds them itself
+OM2_STARTS = [dict(rho2=4.2, rho3=3.0, px=0.5, py=-0.9, pz=3.0, q1=0.0, q2=0.9, q3=0.5),
+              dict(rho2=4.2, rho3=3.0, px=0.5, py=-0.9, pz=-3.0, q1=0.0, q2=0.9, q3=0.5),
+              dict(rho2=3.0, rho3=4.2, px=0.5, py=0.9, pz=3.0, q1=0.0, q2=0.9, q3=-0.5),
+              dict(rho2=3.0, rho3=4.2, px=0.5, py=0.9, pz=-3.0, q1=0.0, q2=0.9, q3=-0.5)]
+
+
+def _configuration(res, i):
+    """(rho2, rho3, px, py, pz, rotation) of cusp i, the rotation as +-q identified."""
+    d = dict(zip(res.variables, res.mid[i]))
+    q = np.array([d["q1"], d["q2"], d["q3"], 0.0])
+    q = -q if q[np.argmax(np.abs(q))] < 0 else q
+    return np.round([d["rho2"], d["rho3"], d["px"], d["py"], d["pz"], *q], 6)
+
+
+def _check_om2_cusps(res):
+    """The certified OM2 cusps are the 4 of the slice (README): enclosures <= 1e-9 holding
+    (rho2, rho3) = (3 sqrt 2, 3) or (3, 3 sqrt 2) and pz = +-3 exactly (checked with exact
+    rationals), on T (q1 = 0 in the enclosure; q4 = 0 in OM2, the classifier's OM2 test),
+    4 distinct configurations (q and -q identified), and each is where the oracle's OM2
+    Whitney Newton (mpmath, 40 digits, tests/test_3rps_cusps.whitney_newton: other code, v
+    and w from an SVD) converges from a start 1e-4 off in the joints."""
+    assert res.variables == ("rho1", "rho2", "rho3", "px", "py", "pz", "q1", "q2", "q3")
+    assert len(res) >= 4 and np.all(res.width <= 1e-9) and not res.complete
+    r2 = 3 * sympy.sqrt(2)
+    exact = lambda lo, hi, v: sympy.Rational(lo) <= v <= sympy.Rational(hi)  # noqa: E731
+    j = {n: res.variables.index(n) for n in res.variables}
+    kinds = set()
+    for i in range(len(res)):
+        lo, hi = res.lower[i], res.upper[i]
+        big = "rho2" if res.mid[i, j["rho2"]] > 4 else "rho3"
+        small = "rho3" if big == "rho2" else "rho2"
+        assert exact(lo[j[big]], hi[j[big]], r2) and exact(lo[j[small]], hi[j[small]], 3)
+        sz = 3 if res.mid[i, j["pz"]] > 0 else -3
+        assert exact(lo[j["pz"]], hi[j["pz"]], sz)
+        assert exact(lo[j["q1"]], hi[j["q1"]], 0)                   # on T: q1 = q4 = 0
+        d = dict(zip(res.variables, res.mid[i]))
+        q = [d["q1"], d["q2"], d["q3"], 0.0]
+        assert abs(q[3]) < 1e-12 and abs(q[0]) < 1e-9
+        pose = dict(px=d["px"], py=d["py"], pz=d["pz"], q1=q[0], q2=q[1], q3=q[2], q4=0.0)
+        z = whitney_newton("OM2", d["rho2"] + 1e-4, d["rho3"] - 1e-4, pose)
+        assert z is not None
+        assert max(abs(z[0] - d["rho2"]), abs(z[1] - d["rho3"])) < 1e-9
+        assert max(abs(a - b) for a, b in zip(z[2:], [d[n] for n in res.variables[3:]])) < 1e-9
+        kinds.add((big, sz))
+    configs = {tuple(_configuration(res, i)) for i in range(len(res))}
+    assert len(configs) == 4 and kinds == {("rho2", 3), ("rho2", -3), ("rho3", 3),
+                                           ("rho3", -3)}
+
+
+def test_3rps_om2_cusps_certified_by_the_whitney_system():
+    """iw.certify_cusps on 3rps[OM2], slice rho1 = 3, from the 4 cusps read to one decimal:
+    4 certified enclosures (Krawczyk in mpmath.iv on the OM2 Whitney system; nothing
+    compiled), one per cusp."""
+    res = iw.certify_cusps(iw.load_model("3rps"), OM2_STARTS, mode="OM2",
+                           slice={"rho1": 3}, box=BOX)
+    assert len(res) == 4 and res.uncertified == 0
+    _check_om2_cusps(res)
+
+
+@pytest.mark.skipif(not SLOW, reason="1,500 random starts: about 20 s; set INTERVALWS_SLOW=1")
+def test_3rps_om2_cusps_found_from_random_starts():
+    """Without start points: 1,500 random points of the domain (seed 0), moved onto the
+    configuration set and the fold set by Gauss-Newton, then Newton on the Whitney system:
+    every root certified is one of the 4 OM2 cusps, and all 4 are found (some twice, as q
+    and -q: OM2's bound q1 >= 0 does not choose a sign at q1 = 0)."""
+    res = iw.certify_cusps(iw.load_model("3rps"), mode="OM2", slice={"rho1": 3}, box=BOX,
+                           starts=1500, seed=0)
+    _check_om2_cusps(res)

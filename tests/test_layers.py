@@ -24,7 +24,7 @@ LAYERS = {
     6: ("maps", "legs"),                                          # map front end
     7: ("design", "design_dkp", "accuracy", "cusps", "characteristic", "assembly", "aspects",
         "points", "trajectory", "cuspboxes", "kinematics", "continuation", "accuracy_bounds",
-        "accuracy_map", "assembly_search", "uniqueness"),         # analyses
+        "accuracy_map", "assembly_search", "uniqueness", "cusp_whitney"),         # analyses
     8: ("cli", "cli_accuracy", "cli_design", "cli_args", "report", "plotting",
         "plotting_base", "plotting_views", "export", "accuracy_report"),  # front ends
 }
