@@ -4,8 +4,10 @@ panel per operation mode, with
 * the certified cusps of ``iw.cusps`` on the leg-angle form (``3rps_legs``; each a Krawczyk
   enclosure of width <= 1e-9, drawn in the panel of its mode: all OM1 on this slice);
 * the 4 cusps of OM2 at (rho2, rho3) = (3 sqrt 2, 3) and (3, 3 sqrt 2) (pz = +-3, two
-  markers each), found by the Whitney system of the OM2 quaternion model in
-  tests/test_3rps_cusps.py and **not certified**: they lie on the transition curve T;
+  per marker), on the transition curve T, certified by ``iw.certify_cusps`` on the OM2
+  quaternion model (Whitney system of that mode alone, Krawczyk in mpmath.iv) from 1,500
+  random starts (seed 0): the leg-angle model cannot certify them (T is a continuum of
+  roots of its cusp systems);
 * the joint image of T (q1 = q4 = 0: configurations of both modes, a half-turn about a
   horizontal axis), in closed form: a fold of OM2, regular for OM1, and the continuum of
   roots of the leg-angle cusp system that keeps ``complete`` False;
@@ -13,7 +15,7 @@ panel per operation mode, with
   float Newton multi-start of tests/oracle_3rps.py (an illustration, not certified).
 
 Run from the repository root: ``python docs/make_3rps_cusps_figure.py [N]`` (N x N grid,
-default 60; about a minute, plus the kernels' compilation the first time).
+default 60; about two minutes, plus the kernels' compilation the first time).
 """
 import math
 import sys
@@ -24,7 +26,6 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 BOX = {"rho2": (0.25, 5), "rho3": (0.25, 5)}
 _T = (0.0, 2 * math.pi / 3, -2 * math.pi / 3)
-OM2_CUSPS = [(3 * math.sqrt(2), 3.0), (3.0, 3 * math.sqrt(2))]
 
 
 def _modes(th, rho):
@@ -97,6 +98,8 @@ def main(n):
     res = iw.cusps(iw.load_model("3rps_legs"), slice={"rho1": 3}, box=BOX, starts=5,
                    max_boxes=20_000)
     modes = np.array(rps3_modes(res))
+    om2 = iw.certify_cusps(iw.load_model("3rps"), mode="OM2", slice={"rho1": 3}, box=BOX,
+                           starts=1500, seed=0)
     r2, r3, c = counts(n)
     fig = Figure(figsize=(12.4, 6.0), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
@@ -111,17 +114,18 @@ def main(n):
                                        mid=res.mid[sel]))()
             plot_cusps(sub, ax=ax, annotate=False)
         if mode == "OM2":
-            x, y = zip(*OM2_CUSPS)
+            x, y = om2.values("rho2"), om2.values("rho3")
             ax.scatter(x, y, marker="D", s=70, facecolors="white", edgecolors="tab:red",
                        linewidths=1.5, zorder=6,
-                       label="cusp on T (Whitney oracle, pz = +-3; not certified)")
+                       label="cusp on T, pz = +-3: certified by iw.certify_cusps (OM2 "
+                             "Whitney system)")
         ax.set_xlim(*BOX["rho2"])
         ax.set_ylim(*BOX["rho3"])
         ax.set_aspect("equal")
         ax.set_xlabel("rho2")
         ncert = int(sel.sum())
-        ax.set_title(f"{mode}: {ncert} certified cusps"
-                     + (" + 4 on T (not certified)" if mode == "OM2" else ""),
+        ax.set_title(f"{mode}: {ncert} certified cusps (iw.cusps, leg angles)"
+                     + (" + 4 on T (iw.certify_cusps)" if mode == "OM2" else ""),
                      fontsize="medium")
         ax.legend(loc="upper left", fontsize="small")
     axes[0].set_ylabel("rho3")
@@ -129,7 +133,7 @@ def main(n):
     fig.suptitle("3-RPS slice rho1 = 3: cusps per operation mode", fontsize="medium")
     out = HERE / "img" / "3rps_slice_cusps.png"
     fig.savefig(out, dpi=100)
-    print(res, list(modes), "; wrote", out)
+    print(res, list(modes), om2, "; wrote", out)
 
 
 if __name__ == "__main__":
