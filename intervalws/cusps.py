@@ -56,7 +56,9 @@ vanishes too, all along the transition curve ``q1 = q4 = 0`` (measured: ``|h_k| 
 against gradients of ``1e3`` to ``6e5``, rounding level): a continuum of roots of every ``S_k``, each with a singular
 Jacobian. No Krawczyk box isolates them and no exclusion removes them: they stay undecided,
 are never counted, and ``complete`` stays False. Cusps of one mode that lie on such a set
-(the 4 OM2 cusps of the 3-RPS slice rho1 = 3) need a formulation of that mode alone.
+(the 4 OM2 cusps of the 3-RPS slice rho1 = 3) need a formulation of that mode alone:
+:func:`intervalws.certify_cusps` (module ``cusp_whitney``) certifies them from approximate
+points with that mode's Whitney system, without compiled kernels.
 
 Search (slice mode): branch and bound over (free joints x D), exclusion by the generated
 interval kernels, contraction of unknowns an equation holds as ``c u^k + r`` (``k = 1, 2``)

@@ -13,7 +13,9 @@ without the library's cusp code:
   mode) lies in an undecided box, never in a certified one (so ``complete`` is False);
 * per mode: the 4 certified cusps are OM1, with their mirror and leg 2 <-> 3 images; the 4
   OM2 cusps lie on T (Whitney system of 3rps[OM2]; exact check of T's joint image below)
-  and are left undecided, not counted;
+  and are left undecided there, not counted; ``iw.certify_cusps`` certifies them with the
+  OM2 equations alone (in CI: no compiled kernel), checked below against this file's
+  own Whitney Newton;
 * each certified cusp, mapped to a pose by tests/oracle_3rps.py (P = centroid, unit quaternion
   from the platform frame), is in the operation mode it is reported in, and is a cusp of that
   mode's quaternion model (3rps[OM1] or 3rps[OM2]: the 6 equations in px, py, pz and three
@@ -468,3 +470,15 @@ def test_3rps_om2_cusps_found_from_random_starts():
     res = iw.certify_cusps(iw.load_model("3rps"), mode="OM2", slice={"rho1": 3}, box=BOX,
                            starts=1500, seed=0)
     _check_om2_cusps(res)
+
+
+def test_certify_cusps_bad_input():
+    """One InputError each: a slice leaving 3 free joints, a negative starts, no start
+    point, a row of the wrong length, a box naming an unknown coordinate."""
+    m = iw.load_model("3rps")
+    cases = [dict(slice={}), dict(slice={"rho1": 3}, starts=-1), dict(slice={"rho1": 3}),
+             dict(slice={"rho1": 3}, points=[[3.0, 3.0, 0.5]]),
+             dict(slice={"rho1": 3}, points=OM2_STARTS, box={"q4": (0, 1)})]
+    for kw in cases:
+        with pytest.raises(iw.InputError):
+            iw.certify_cusps(m, mode="OM2", **kw)
