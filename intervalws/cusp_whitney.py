@@ -331,9 +331,11 @@ def _start_points(system, points):
                                  points.search_variables),
                                 (points.lower, points.upper, points.variables)):
             missing = [n for n in system.names if n not in names]
-            if missing:
+            if missing and names is points.variables:
                 raise InputError(f"points: the CuspResult has no {', '.join(missing)} "
                                  f"(it is not a result of {system.model.name})")
+            if missing:
+                continue        # undecided boxes without the eliminated unknowns: unused
             idx = [list(names).index(n) for n in system.names]
             rows.extend((0.5 * lo_ + 0.5 * hi_)[:, idx])
         return np.array(rows, float).reshape(-1, len(system.names))

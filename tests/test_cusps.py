@@ -223,6 +223,21 @@ def test_3rpr_six_cusps_certified(rpr3_cusps):
     assert np.all(res.lower[:, j] <= RHO1) and np.all(RHO1 <= res.upper[:, j])
 
 
+def test_3rpr_cusps_recertified_by_the_whitney_system(rpr3, rpr3_cusps):
+    """iw.certify_cusps started from iw.cusps' result (another formulation: the Whitney
+    system, Krawczyk in mpmath.iv, angles through iv.sin / iv.cos): the same 6 cusps, each
+    new enclosure <= 1e-9 wide and meeting exactly one of the branch-and-bound enclosures
+    (both hold exactly one cusp, so they hold the same one)."""
+    res = rpr3_cusps
+    w = iw.certify_cusps(rpr3, res, slice={"rho1": RHO1})
+    assert len(w) == 6 and w.uncertified == 0 and not w.complete
+    assert w.variables == res.variables and np.all(w.width <= 1e-9)
+    hits = [[j for j in range(len(res)) if np.all((w.lower[i] <= res.upper[j])
+                                                  & (w.upper[i] >= res.lower[j]))]
+            for i in range(len(w))]
+    assert all(len(h) == 1 for h in hits) and sorted(h[0] for h in hits) == list(range(6))
+
+
 def test_3rpr_cusps_match_the_degree6_oracle(rpr3_cusps):
     """Every cusp is a triple root of the FLINT degree-6 polynomial (not a node or another
     spurious factor of a discriminant), and every triple root found independently in the
