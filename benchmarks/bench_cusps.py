@@ -11,6 +11,10 @@ from a Newton grid of 5 points per coordinate, each certified by Krawczyk, the e
 the rest stopped at 20,000 boxes; ``complete`` is False at any ``max_boxes``: the leg-angle
 cusp system has a continuum of roots on the transition curve q1 = q4 = 0, where the two
 modes cross, see tests/test_3rps_cusps.py); the
+row ``3rps[OM2]`` times ``iw.certify_cusps`` on that mode's quaternion equations (Whitney
+system, Krawczyk in mpmath.iv, nothing compiled) from 1,500 random starts (seed 0): its
+"boxes" column is the number of starts that reached the configuration set, its cusps the
+enclosures (the 4 OM2 cusps on the transition curve, some as q and -q), not complete; the
 mode of each cusp (OM1: q1 = 0, OM2: q4 = 0) is read from the rotation (4 q1^2 = 1 + tr R,
 4 q4^2 = 1 - R11 - R22 + R33), as in tests/test_3rps_cusps.py. Curve rows (no slice, 3 free
 joints) time the enclosure of the 3-D cusp curves and print its boxes and pieces; the
@@ -30,6 +34,7 @@ SLICES = [
     ("rpr2prr", None, {"rho1": 2}, None),
     ("rpr2prr", None, {"rho1": 3}, None),
     ("3rps_legs", None, {"rho1": 3}, LEGS_BOX),     # Newton grid, exclusion to 20,000 boxes
+    ("3rps", "OM2", {"rho1": 3}, LEGS_BOX),         # iw.certify_cusps, 1,500 random starts
     ("3rpr", "curves", None, None),
     ("3ppps_reduced_q", "curves", None, None),     # only with --only (helper H3PPPS's model)
 ]
@@ -62,6 +67,8 @@ def run(name, mode, sl, box):
         return iw.cusps(model, eps=1 / 32)
     if name == "3rps_legs":
         return iw.cusps(model, slice=sl, box=box, starts=5, max_boxes=20_000)
+    if mode is not None:
+        return iw.certify_cusps(model, mode=mode, slice=sl, box=box, starts=1500, seed=0)
     return iw.cusps(model, slice=sl, box=box)
 
 
@@ -95,7 +102,8 @@ def main():
                 modes = rps3_modes(res)
                 what = f"{len(res)} ({modes.count('OM1')}+{modes.count('OM2')})"
             width = float(res.width.max()) if len(res) else 0.0
-        print(f"{name:16s} {str(sl or 'curves eps 1/32'):16s} {what:>12s} "
+        label = name if mode in (None, "curves") else f"{name}[{mode}]"
+        print(f"{label:16s} {str(sl or 'curves eps 1/32'):16s} {what:>12s} "
               f"{str(res.complete):>8s} {res.boxes:8d} {width:10.2e} {best:8.2f}"
               f"   (first run {first:.1f} s)", flush=True)
 
