@@ -12,9 +12,11 @@ It is square (3n equations, 3n unknowns): ``(w^T A)_k = 0`` follows from ``A v =
 ``v_k = 1`` (``w^T A v = 0``). At a root, ``v != 0`` spans ``ker A`` and ``w != 0`` the left
 kernel; where ``rank A = n - 1``, ``d(det A)[v] = c w^T D^2F[v, v]`` with ``c != 0``, so the last
 equation is the tangency of the kernel to the singular set: the root is a cusp of the joint
-projection. If ``rank A <= n - 2`` the normalised kernels form a continuum, so a root proved
-*unique* in a box has rank ``n - 1``: a Krawczyk box holding exactly one root of the system
-holds exactly one cusp (with its normalised kernels in the box's ``v``, ``w`` ranges), and two
+projection. ``K(Z)`` inside ``Z`` (below) also proves every Jacobian of the system over ``Z``
+nonsingular, and at a root with ``rank A <= n - 2`` it is singular (a second kernel
+direction of ``v`` and one of ``w``, with zero ``k``-th and ``l``-th components, change only the
+last equation), so a certified root has rank ``n - 1``: a Krawczyk box holding exactly one
+root of the system holds exactly one cusp (with its normalised kernels in the box's ``v``, ``w`` ranges), and two
 enclosures with disjoint ``(joints, X)`` projections are two cusps.
 
 Unlike the ``S_k`` systems of :mod:`intervalws.cusps` (``det A`` and ``adj A``), this system
