@@ -111,8 +111,15 @@ def draw(p, path, title=None):
             t.set_text(re.sub(r" solutions?\b", f" {word}", t.get_text()))
         leg.set_title(heading)
     sl = ", ".join(f"{k} = {v}" for k, v in (p.meta.get("slice") or {}).items())
+    low = p.meta.get("dkp_max_lower")
+    note = ""
+    if low is not None and len(low) == len(p) and any(c < 0 for c in p.count):
+        und = [v for v, c in zip(low, p.count) if c < 0 and v >= 0]
+        note = (f"\nundecided boxes: proven at least {min(und)}" +
+                (f" to {max(und)}" if max(und) > min(und) else "") +
+                f" (Bezout bound {p.meta.get('bezout_bound')})") if und else ""
     ax.set_title(title or f"{p.meta.get('model')}: {word} per design box"
-                 + (f" ({sl})" if sl else ""), fontsize="medium")
+                 + (f" ({sl})" if sl else "") + note, fontsize="medium")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -88,13 +88,15 @@ the upper bound in ``paving.meta["bezout_bound"]``.
   certifies ``N`` Krawczyk sheets over the parameter box (design box) x {q} and excludes the
   rest of ``D``; each sheet's enclosure must lie inside the open domain in every bounded
   coordinate (eliminated unknowns included). Krawczyk's uniqueness test proves every
-  solution regular, so ``q`` is generic for every design of the box and ``dkp_max(d) >=
-  N``. The joint points tried: those that reached ``B`` on earlier boxes of the task (a
-  pool), then the deepest points of the largest certified point counts on a joint grid at
-  the box's centre (``DKP_GRID_POINTS``; points chosen by floats only steer, the proof is
-  the certification over the box). A box at eps that has not reached ``B`` is cut into
-  ``DKP_REFINE``^d sub-boxes, each certified with its own joint point: every design lies in
-  one, so the smallest sub-box bound holds for the box.
+  solution regular (for a reduced system, whose eliminated unknowns are explicit ``u_j =
+  -r_j / c_j`` from equations linear in them, the full Jacobian's determinant is the reduced
+  one's times the nonzero pivots, so regularity is the same), so ``q`` is generic for every
+  design of the box and ``dkp_max(d) >= N``. The joint points tried: those that reached
+  ``B`` on earlier boxes of the task (a pool), then the deepest points of the largest
+  certified point counts on a joint grid at the box's centre (``DKP_GRID_POINTS``; the
+  choice only steers, the proof is the certification over the box). A box at eps that has
+  not reached ``B`` is cut into ``DKP_REFINE``^d sub-boxes, each certified with its own joint
+  point: every design lies in one, so the smallest sub-box bound holds for the box.
 * ``count = B`` where ``N == B`` (then ``dkp_max = B`` is proved), else -1 with ``N`` kept.
   A certified count above ``B`` would contradict the theorem: it raises.
 
