@@ -229,12 +229,13 @@ def _plane_title(paving, what):
     return ", ".join(x for x in (f"{name} {kind}".strip(), sl, what) if x)
 
 
-def _figures(paving, model=None):
-    """[(file stem, caption, Figure)] for this paving (``model``: units and geometry)."""
+def _figures(paving, model=None, cusps=None):
+    """[(file stem, caption, Figure)] for this paving (``model``: units and geometry;
+    ``cusps``: a CuspResult drawn on the figures whose axes are coordinates of its cusps)."""
     word = _word(paving)
     ctx = dict(word=word, sol=f"{word} solutions" if word else "solutions",
                units=dict(getattr(model, "units", None) or paving.meta.get("units") or {}),
-               geometry=_geometry_arg(paving, model))
+               geometry=_geometry_arg(paving, model), cusps=cusps)
     ctx["geo_note"] = _geometry_note(ctx["geometry"] if ctx["geometry"] is not None
                                      else paving.meta.get("geometry"))
     d = len(paving.variables)
@@ -245,6 +246,17 @@ def _figures(paving, model=None):
     figs.append(("fig9_volumes", "Volume of each class; the percentages are of the paved "
                                  "box.", fig))
     return figs
+
+
+def _draw_cusps(ax, ctx, coords):
+    """Mark the report's certified cusps on ``ax`` when ``coords`` (the axes' coordinates)
+    are among the cusps' variables; returns the caption sentence ("" when not drawn)."""
+    c = ctx.get("cusps")
+    if c is None or len(c) == 0 or not all(v in c.variables for v in coords):
+        return ""
+    plotting.plot_cusps(c, ax=ax, coords=list(coords))
+    return (f" White stars: the {len(c)} certified cusps (Krawczyk enclosures of width "
+            f"<= {float(c.width.max()):.0e}, drawn at their midpoints).")
 
 
 def _geometry_note(geometry):
@@ -311,16 +323,18 @@ def _figures_3d(paving, ctx):
                                            "enclosures") + ctx["geo_note"], fig))
     if len(paving.variables) == 3:
         fig = _figure((7.2, 6.0))
-        plotting.plot_boxes_3d(paving, ax=fig.add_subplot(projection="3d"), select="inside",
+        ax = fig.add_subplot(projection="3d")
+        plotting.plot_boxes_3d(paving, ax=ax, select="inside",
                                shell=True, units=units,
                                title=_plane_title(paving, "inside boxes by certified "
                                                   "count, undecided shell translucent"))
+        note = _draw_cusps(ax, ctx, paving.variables[:3])
         figs.append(("fig4_boxes_3d",
                      f"3-D view of the inside boxes (at least one {word} solution "
                      f"proven), coloured by certified count, inside the translucent "
                      f"orange shell of undecided boxes (the boundary layer not decided "
                      f"at this eps); outer faces only, at most 20,000 boxes of each "
-                     f"kind drawn.", fig))
+                     f"kind drawn." + note, fig))
     return figs
 
 
@@ -337,15 +351,18 @@ def _figures_2d(paving, ctx):
         ax.set_title(_plane_title(paving, what), fontsize="medium")
         caption = (f"{where}certified number of {sol} per box. Orange boxes are undecided "
                    f"at this resolution." if color_by == "count" else f"{where}box status.")
+        if color_by == "count":
+            caption += _draw_cusps(ax, ctx, paving.variables)
         figs.append((stem, caption + ctx["geo_note"], fig))
     if _has_sign_info(paving):
         fig = _figure((7.2, 5.2))
         ax = fig.add_subplot()
         plotting.plot_det_sign(paving, ax=ax, units=units, geometry=geo)
         ax.set_title(_plane_title(paving, "det A sign"), fontsize="medium")
+        note = _draw_cusps(ax, ctx, paving.variables)
         figs.append(("fig3_detA", where + _DET_CAPTION.format(
             word=word, pairs=" (legend: the (n+, n-) pairs that occur, as iw.basic_regions "
-            "reports them)", signs="") + ctx["geo_note"], fig))
+            "reports them)", signs="") + note + ctx["geo_note"], fig))
     return figs
 
 
@@ -598,7 +615,9 @@ def report(result, out_dir, model=None, accuracy=None, cusps=None, characteristi
     accuracy : AccuracyMap and/or ConditionMap (one or a list), optional: adds an
         "Accuracy" section (:func:`intervalws.accuracy_report.report_section`)
     cusps : CuspResult of :func:`intervalws.cusps`, optional: adds a "Cusp points" table
-        (:func:`intervalws.cusps.report_section`)
+        (:func:`intervalws.cusps.report_section`) and draws the cusps (white stars) on the
+        count and det A figures of a 2-D paving and on the 3-D view of a 3-D one, when the
+        figure's coordinates are among the cusps' variables
     characteristic : CharacteristicSets of :func:`intervalws.characteristic_surfaces`,
         optional: adds a "Characteristic surfaces" section with its figures
 
@@ -623,7 +642,12 @@ def report(result, out_dir, model=None, accuracy=None, cusps=None, characteristi
     s = summary(result, model)
     s["created"] = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
     figs = []
-    for stem, caption, fig in _figures(result, _model_of(result, model)):
+    if cusps is not None:
+        from .cusps import CuspResult
+        if not isinstance(cusps, CuspResult):
+            raise TypeError(f"cusps=: expected the CuspResult of iw.cusps, got "
+                            f"{type(cusps).__name__}")
+    for stem, caption, fig in _figures(result, _model_of(result, model), cusps=cusps):
         png = _png(fig)
         with open(os.path.join(out_dir, stem + ".png"), "wb") as f:
             f.write(png)

@@ -648,3 +648,36 @@ def test_plot_cusp_curves_one_collection_per_piece(rpr3_cusps):
     assert len(art) == 3 and art[-1].get_texts()[1].get_text() == "piece 2 (1 boxes)"
     star = plot_cusps(rpr3_cusps, ax=ax)[0]
     assert len(star.get_offsets()) == len(rpr3_cusps)
+
+
+def test_report_draws_the_cusps_on_its_figures(rpr3_cusps):
+    """The report's count and det A figures of the slice, and the 3-D view of a joint-space
+    paving, mark every certified cusp at its midpoint (issue 13, reports)."""
+    from intervalws.report import _figures
+    mid = rpr3_cusps.mid
+    v = rpr3_cusps.variables
+    p = iw.Paving.from_boxes([[0.5, 0.5]], [[32, 32]], variables=["rho2", "rho3"])
+    figs = {stem: (cap, fig) for stem, cap, fig in _figures(p, cusps=rpr3_cusps)}
+    cap, fig = figs["fig1_count"]
+    stars = [c for ax in fig.axes for c in ax.collections
+             if c.get_label() == "cusp (certified)"]
+    assert len(stars) == 1 and "6 certified cusps" in cap
+    got = np.sort(stars[0].get_offsets(), axis=0)
+    want = np.sort(mid[:, [v.index("rho2"), v.index("rho3")]], axis=0)
+    assert np.allclose(got, want, rtol=0, atol=1e-9)
+    # a figure over coordinates that are not the cusps' draws none
+    q = iw.Paving.from_boxes([[0, 0]], [[1, 1]], variables=["u", "w"])
+    cap, fig = {s: (c, f) for s, c, f in _figures(q, cusps=rpr3_cusps)}["fig1_count"]
+    assert "cusp" not in cap
+    assert not [c for ax in fig.axes for c in ax.collections
+                if c.get_label() == "cusp (certified)"]
+    # the 3-D view of a 3-D joint-space paving
+    p3 = iw.Paving.from_boxes([[0.5, 0.5, 0.5]], [[32, 32, 32]],
+                              variables=["rho1", "rho2", "rho3"])
+    cap, fig = {s: (c, f) for s, c, f in _figures(p3, cusps=rpr3_cusps)}["fig4_boxes_3d"]
+    stars = [c for ax in fig.axes for c in ax.collections
+             if c.get_label() == "cusp (certified)"]
+    assert len(stars) == 1 and "6 certified cusps" in cap
+    xs, ys, zs = stars[0]._offsets3d
+    want = mid[:, [v.index("rho1"), v.index("rho2"), v.index("rho3")]]
+    assert np.allclose(np.sort(np.c_[xs, ys, zs], axis=0), np.sort(want, axis=0), atol=1e-9)
