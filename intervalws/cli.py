@@ -104,6 +104,10 @@ def build_parser():
                         "is still relative to the model's full ranges)")
     m.add_argument("--signs", action="store_true",
                    help="also split until the signs of det A and det B are decided")
+    m.add_argument("--cusps", action="store_true",
+                   help="with --space joint on a slice leaving 2 free joints: also compute "
+                        "the certified cusp points (iw.cusps) in the same box; the report "
+                        "lists them and draws them on its figures")
     m.add_argument("--max-boxes", type=positive_int, default=None, metavar="N",
                    help="stop after processing N boxes (the rest is reported pending)")
     m.add_argument("--time-limit", type=positive_float, default=None, metavar="S",
@@ -349,6 +353,19 @@ def _resumable(args, model):
     return p
 
 
+def _cusps_of(model, paving, args):
+    """The certified cusps in the paved box of a joint-space slice (``--cusps``)."""
+    from .cusps import CuspResult, cusps
+    sl = {k: v for k, v in paving.meta.get("slice", {}).items()} or named(args.slice, "--slice")
+    box = {v: (float(a), float(b)) for v, a, b in zip(paving.variables, paving.box_lo,
+                                                      paving.box_hi)}
+    res = cusps(model, slice=sl, box=box) if len(paving.variables) == 2 else None
+    if not isinstance(res, CuspResult):
+        raise InputError(f"--cusps needs a slice leaving 2 free joints; this map has "
+                         f"{len(paving.variables)} ({', '.join(paving.variables)})")
+    return res
+
+
 def cmd_map(args, out):
     from .maps import map_joint_space, map_workspace
     from .report import report, summary
@@ -368,6 +385,14 @@ def cmd_map(args, out):
             raise InputError(f"--export {path}: unknown extension; expected one of "
                              f"{', '.join(EXPORT_FORMATS)}")
         _check_writable_file(path, "--export")
+    if args.cusps and args.space != "joint":
+        raise InputError("--cusps needs --space joint (cusps are points of the joint space)")
+    if args.cusps and not args.resume:
+        free = [j for j in model.joint_names if j not in slice_]
+        if len(free) != 2:
+            raise InputError(f"--cusps needs a slice leaving 2 free joints; {model.name} has "
+                             f"{len(free)} free ({', '.join(free)}): fix the others with "
+                             f"--slice")
     eps = args.eps if args.eps is not None else _default_eps(model, args.space, slice_)
     progress = args.progress if args.progress is not None else sys.stderr.isatty()
     fn = map_workspace if args.space == "pose" else map_joint_space
@@ -383,16 +408,26 @@ def cmd_map(args, out):
         paving.save(save_path)
     from .export import export
     exported = [(path, export(paving, path)) for path in args.export]
+    found = _cusps_of(model, paving, args) if args.cusps else None
     if args.out:
-        index = report(paving, args.out, model=model)
+        index = report(paving, args.out, model=model, cusps=found)
         with open(index.replace("index.html", "summary.json"), encoding="utf-8") as f:
             s = json.load(f)
     else:
         s = summary(paving, model)
+        if found is not None:
+            from .cusps import report_section
+            s["cusps"] = report_section(found)[1]
     if args.json:
         print(json.dumps(s, indent=2, default=str), file=out)
     else:
         print(_summary_table(paving, s), file=out)
+        if found is not None:
+            print(f"{len(found)} certified cusps in the paved box ("
+                  f"{'complete' if found.complete else 'not complete: more may exist'})"
+                  + "".join(f"\n  " + ", ".join(f"{v} = {x:.9g}" for v, x in
+                                                 zip(found.variables, row))
+                            for row in found.mid), file=out)
         if save_path:
             print(f"paving saved to {save_path}", file=out)
         for path, n in exported:

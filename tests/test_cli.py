@@ -77,6 +77,26 @@ def _has_colour(img, hex_colour, min_pixels=50):
     return int(close.sum()) >= min_pixels
 
 
+def test_map_joint_slice_with_cusps(capsys, tmp_path):
+    """``--cusps``: the 6 certified cusps of the 3-RPR slice rho1 = 14.98 are printed, in
+    summary.json and drawn on the count figure (its caption says so)."""
+    out = tmp_path / "cusps"
+    rc, stdout, err = run(capsys, "map", "3rpr", "--space", "joint", "--slice", "rho1=14.98",
+                          "--eps", "1", "--cusps", "--out", str(out), "--no-progress")
+    assert rc == 0, err
+    assert "6 certified cusps in the paved box (complete)" in stdout
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert s["cusps"]["count"] == 6 and s["cusps"]["complete"] is True
+    assert "6 certified cusps" in s["figures"][0]["caption"]
+    v = s["cusps"]["variables"]
+    lo, hi = np.array(s["cusps"]["lower"]), np.array(s["cusps"]["upper"])
+    assert lo.shape == (6, len(v)) and np.all(hi - lo <= 1e-9)
+    # distinct points of the paved box (the oracle check of these 6 is tests/test_cusps.py)
+    r = lo[:, [v.index("rho2"), v.index("rho3")]]
+    assert np.all((r > 0.5) & (r < 32))
+    assert min(np.abs(r[i] - r[j]).max() for i in range(6) for j in range(i)) > 1e-3
+
+
 @pytest.mark.slow
 def test_map_3rpr_joint_slice_draws_0_2_4_6(capsys, tmp_path):
     """``intervalws map 3rpr --space joint --slice rho1=14.98`` at its default resolution,
@@ -192,6 +212,8 @@ def test_internal_error_one_line_and_debug(capsys, monkeypatch):
     ["solve", "3rpr", "--joints", "rho1=14", "rho9=15"],
     ["map", "orthoglide", "--eps", "0.5", "--export", "out.xyz"],
     ["path", "orthoglide", "--joints", "rho1=1+t/10", "rho2=1", "rho3=1"],   # no --start
+    ["map", "orthoglide", "--eps", "0.5", "--cusps"],                     # not a joint map
+    ["map", "3rpr", "--space", "joint", "--eps", "8", "--cusps"],         # 3 free joints
 ])
 def test_bad_input_of_each_command_exits_2(capsys, argv):
     rc, out, err = run(capsys, *argv)
