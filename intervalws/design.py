@@ -667,7 +667,10 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
                     slice={k: str(v) for k, v in sl.items()}, quantity=quantity,
                     eps=eps_v.tolist(), grid=list(n) if grid is not None else None,
                     method=method),
-        method=method, system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
+        # the engine that made the counts ("dkp_max" does not use method=: sheets over
+        # (design box) x {joint point} and the Bezout bound, design_dkp)
+        method="dkp_max" if quantity == "dkp_max" else method,
+        system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
         task_seconds=task_s, task_cpu_seconds=task_cpu, executor=executor,
         elapsed_s=time.perf_counter() - t0)
     if quantity == "dkp_max":

@@ -418,6 +418,7 @@ def test_dkp_max_certified_against_oracle():
     p = design_map(MODEL, {"b": (2.0, 2.1), "L2": (1.5, 1.6)}, slice=SLICE,
                    quantity="dkp_max", eps=0.05, processes=1)
     assert p.complete and p.meta["quantity"] == "dkp_max"
+    assert p.meta["method"] == "dkp_max" and p.meta["design"]["method"] == "regions"
     assert p.box_volumes()[p.count == 4].sum() > 0.5 * 0.01
     _check_dkp_map(p, 3, 4)
     # the oracle itself: 4 roots at a joint of the thin 4-solution region (a3 = pi / 2,
