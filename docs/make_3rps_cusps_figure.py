@@ -132,7 +132,7 @@ def main(n):
     fig.colorbar(im, ax=axes, label="real DKP solutions of the mode (float sampling)")
     fig.suptitle("3-RPS slice rho1 = 3: cusps per operation mode", fontsize="medium")
     out = HERE / "img" / "3rps_slice_cusps.png"
-    fig.savefig(out, dpi=100)
+    fig.savefig(out, dpi=100, bbox_inches="tight", pad_inches=0.1)   # keeps the axis labels
     print(res, list(modes), om2, "; wrote", out)
 
 
