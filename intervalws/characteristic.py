@@ -42,8 +42,9 @@ by joint limits or by faces of D are not included (their images are faces of the
 of D).
 
 After the linear elimination of :mod:`intervalws.cusps` the kernels hold ``det J`` of the
-reduced system, ``det A = c det J`` with a nonzero constant c; the sign of c is read once
-with mpmath at two random points (``det_sign_factor``; 0, every box undecided, if that
+reduced system, ``det A = c det J`` with a nonzero constant c; the sign of c is proven at
+two random rational points, where the signs of det A and det J are proven by rigorous
+enclosures and interval determinants (``det_sign_factor``; 0, every box undecided, if that
 fails).
 
 Spaces: ``surface(s, "configuration")`` over ``variables`` (free joints, then the DKP
@@ -258,40 +259,63 @@ def _pave(ev, dlo, dhi, scale, eps, max_boxes, keep_fn):
     return klo, khi, complete
 
 
+def _iv_det(rows):
+    """Interval enclosure of the determinant of a square matrix of ``mpmath.iv`` intervals
+    (Laplace expansion along the first row: outward-rounded operations only, no pivoting
+    decision that an interval could make wrong)."""
+    n = len(rows)
+    if n == 1:
+        return rows[0][0]
+    total = mpmath.iv.mpf(0)
+    for j in range(n):
+        term = rows[0][j] * _iv_det([r[:j] + r[j + 1:] for r in rows[1:]])
+        total = total + term if j % 2 == 0 else total - term
+    return total
+
+
+def _det_sign_at(matrix, vals):
+    """+1 / -1: the sign of det(matrix) at the constant point ``vals``, proven (every entry
+    enclosed rigorously by :func:`intervalws.exact.enclose`, the determinant in interval
+    arithmetic); 0 when the enclosure holds 0 or an entry cannot be enclosed."""
+    from .exact import ConstantError, enclose
+    rows = []
+    for row in matrix.tolist():
+        out = []
+        for e in row:
+            try:
+                lo, hi = enclose(sympy.sympify(e).xreplace(vals))
+            except (ConstantError, TypeError, ValueError, ZeroDivisionError):
+                return 0
+            out.append(mpmath.iv.mpf([lo, hi]))
+        rows.append(out)
+    d = _iv_det(rows)
+    return 1 if d.a > 0 else -1 if d.b < 0 else 0
+
+
 def det_sign_factor(system, tries=8, seed=0):
     """The sign of c in ``det A = c det J`` (J the Jacobian of the reduced system of a
     :class:`~intervalws.cusps.CuspSystem`; c is a nonzero constant, see
-    :mod:`intervalws.cusps`): +1 without elimination (J is A); otherwise both determinants
-    are evaluated with mpmath at 50 digits at random rational points (the eliminated unknowns
-    at their explicit values) until two points give ratios of the same sign, agreeing to
-    1e-30 relative, with both determinants above 1e-20 in magnitude. Returns 0 when no such
-    pair is found (then every box is left of undecided sign)."""
+    :mod:`intervalws.cusps`): +1 without elimination (J is A). Otherwise, at random rational
+    points (the eliminated unknowns at their explicit values), the signs of det A and det J
+    are PROVEN (rigorous enclosures of the entries, the determinant in interval arithmetic,
+    ``_det_sign_at``); their product is the sign of c. Two points with proven signs must
+    agree (a check of the constancy); returns 0 when no two such points are found or they
+    disagree (then every box is left of undecided sign)."""
     if not system.eliminated:
         return 1
     model = system.model
     rng = random.Random(seed)
-    ratios = []
-    with mpmath.workdps(50):
-        for _ in range(tries):
-            vals = {v: sympy.Rational(rng.randint(-900, 900), 577) for v in system.variables}
-            for u, expr in system.eliminated:
-                vals[u] = expr.xreplace(vals)
-            try:
-                a = mpmath.det(mpmath.matrix(
-                    [[mpmath.mpf(sympy.N(e.xreplace(vals), 60)) for e in row]
-                     for row in model.A.tolist()]))
-                j = mpmath.det(mpmath.matrix(
-                    [[mpmath.mpf(sympy.N(e.xreplace(vals), 60)) for e in row]
-                     for row in system.J.tolist()]))
-            except (TypeError, ValueError, ZeroDivisionError):
-                continue
-            if abs(a) > 1e-20 and abs(j) > 1e-20:
-                ratios.append(a / j)
-            if len(ratios) == 2:
-                r0, r1 = ratios
-                if r0 * r1 > 0 and abs(r0 - r1) <= 1e-30 * abs(r0):
-                    return 1 if r0 > 0 else -1
-                return 0
+    signs = []
+    for _ in range(tries):
+        vals = {v: sympy.Rational(rng.randint(-900, 900), 577) for v in system.variables}
+        for u, expr in system.eliminated:
+            vals[u] = expr.xreplace(vals)
+        sa = _det_sign_at(model.A, vals)
+        sj = _det_sign_at(system.J, vals)
+        if sa and sj:
+            signs.append(sa * sj)
+        if len(signs) == 2:
+            return signs[0] if signs[0] == signs[1] else 0
     return 0
 
 
