@@ -352,6 +352,15 @@ def resume(paving, max_boxes=None, time_limit=None, progress=False, model=None):
         subs = {k: sympy.sympify(v) for k, v in paving.meta.get("slice", {}).items()}
         make = ikp_problem if paving.meta["kind"] == "workspace" else dkp_problem
         problem = make(model, subs or None)[0]
+    elif not paving.complete and rs is not None and rs.engine == "legs" and model is not None:
+        # the legs run state names its kernel by the model's key: build it from the given
+        # model here (another process would otherwise look for a built-in model of that name)
+        from .legs import _kernel
+        model = as_model(model)
+        if model.name != paving.meta.get("model"):
+            raise InputError(f"this paving is a map of {paving.meta.get('model')!r}, not of "
+                             f"{model.name!r}")
+        _kernel(model)
     with budget(time_limit, progress):
         return resume_run(paving, max_boxes=max_boxes, time_limit=time_limit,
                           progress=progress, problem=problem)

@@ -163,3 +163,43 @@ def test_cli_map_resume(rpr_window, tmp_path, capsys, monkeypatch):
     part.save(tmp_path / "p.npz")
     rc, out, err = run(capsys, "map", "orthoglide", "--resume", str(tmp_path / "p.npz"))
     assert rc == 2 and "not of 'orthoglide'" in err, err
+
+
+def test_legs_map_of_a_user_model_resumes_in_another_process(tmp_path):
+    """A legs-engine workspace map of a model from the user's own file, stopped by
+    max_boxes and saved, resumes in a NEW process with ``resume(p, model=FILE)`` (before the
+    fix the run state's kernel was looked up among the built-in models: "unknown model"),
+    and gives the arrays of the uninterrupted map."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    src = (Path(iw.__file__).resolve().parent.parent / "models" / "orthoglide.toml")
+    if not src.exists():
+        src = Path(iw.__file__).resolve().parent / "models" / "orthoglide.toml"
+    text = src.read_text(encoding="utf-8")
+    assert 'name = "orthoglide"' in text
+    model_file = tmp_path / "myglide.toml"
+    model_file.write_text(text.replace('name = "orthoglide"', 'name = "myglide"'),
+                          encoding="utf-8")
+    m = iw.load_model(str(model_file))
+    part = iw.map_workspace(m, eps=0.25, max_boxes=40)
+    assert part.meta["method"] == "legs" and not part.complete
+    saved = tmp_path / "part.npz"
+    part.save(str(saved))
+    out = tmp_path / "done.npz"
+    code = ("import sys, intervalws as iw\n"
+            "p = iw.Paving.load(sys.argv[1])\n"
+            "r = iw.resume(p, model=sys.argv[2])\n"
+            "assert r.complete\n"
+            "r.save(sys.argv[3])\n")
+    run = subprocess.run([sys.executable, "-c", code, str(saved), str(model_file), str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    done = iw.Paving.load(str(out))
+    full = iw.map_workspace(m, eps=0.25)
+    assert full.complete and len(done) == len(full)
+    assert np.array_equal(done.lower, full.lower) and np.array_equal(done.upper, full.upper)
+    assert np.array_equal(done.count, full.count) and np.array_equal(done.status, full.status)
+    # another model's file is refused with the reason
+    with pytest.raises(iw.InputError, match="map of 'myglide'"):
+        iw.resume(iw.Paving.load(str(saved)), model="orthoglide")
