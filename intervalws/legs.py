@@ -89,7 +89,8 @@ from .interval import i_add, i_sqrt, i_sub
 from .paver import DyadicFrame, init_frame, run_levels
 from .paving import INSIDE, OUTSIDE, PENDING, UNDECIDED, Paving, RunState
 
-__all__ = ["Leg", "LegsNotApplicable", "decoupled_legs", "legs_apply", "pave_legs"]
+__all__ = ["Leg", "LegsNotApplicable", "decoupled_legs", "legs_apply", "pave_legs",
+           "prepare_resume"]
 
 # functions defined on the whole real line (hypothesis L3)
 _EVERYWHERE = (sympy.sin, sympy.cos, sympy.exp)
@@ -696,6 +697,13 @@ def _kernel(model):
 def _text_key(key):
     """The JSON-able form of a model key (run states)."""
     return [str(k) for k in key]
+
+
+def prepare_resume(model):
+    """Build (and keep, in this process) the legs kernel of ``model``, so that a saved legs
+    run state made from it resumes here even when ``model`` is not a built-in model (the run
+    state names its kernel by the model's key; see :func:`intervalws.maps.resume`)."""
+    _kernel(model)
 
 
 def _kernel_from_key(key, name):

@@ -355,12 +355,12 @@ def resume(paving, max_boxes=None, time_limit=None, progress=False, model=None):
     elif not paving.complete and rs is not None and rs.engine == "legs" and model is not None:
         # the legs run state names its kernel by the model's key: build it from the given
         # model here (another process would otherwise look for a built-in model of that name)
-        from .legs import _kernel
+        from .legs import prepare_resume
         model = as_model(model)
         if model.name != paving.meta.get("model"):
             raise InputError(f"this paving is a map of {paving.meta.get('model')!r}, not of "
                              f"{model.name!r}")
-        _kernel(model)
+        prepare_resume(model)
     with budget(time_limit, progress):
         return resume_run(paving, max_boxes=max_boxes, time_limit=time_limit,
                           progress=progress, problem=problem)
