@@ -23,6 +23,7 @@ from .codegen import IntervalFunction, cache_dir, enclose_constant
 from .errors import InputError, ModelError
 from .model import DetForm
 from .solve import Problem, check_periodic, interval_det
+from .solve_kernels import disjoint_mod, inside_mod
 
 __all__ = ["LazyKernel", "Kinematics", "kinematics", "Limits", "Determinants", "leg_roots",
            "shift_2pi", "TWO_PI_LO", "TWO_PI_HI"]
@@ -187,7 +188,9 @@ class Limits:
     accepts every value).
 
     ``test(lo, hi)`` on (n, N) enclosures gives ``inside`` (N,), proved within the limits at
-    every point, and ``outside`` (N,), proved outside them at every point."""
+    every point, and ``outside`` (N,), proved outside them at every point (modulo 2 pi by
+    the solver's box test: shifted ends move by ``shift_tol``, huge, infinite or NaN bounds
+    of an angle are never proven anything)."""
 
     def __init__(self, names, box, periodic=()):
         enc_lo = [enclose_constant(box[n][0]) for n in names]
@@ -207,39 +210,20 @@ class Limits:
         self.full = np.array(full, bool)
 
     def test(self, lo, hi):
-        lo = np.asarray(lo, float)
-        hi = np.asarray(hi, float)
-        Li, Hi = self.lo_in[:, None], self.hi_in[:, None]
-        Lo, Ho = self.lo_out[:, None], self.hi_out[:, None]
-        fin = np.isfinite(lo) & np.isfinite(hi)
-        ins = (lo >= Li) & (hi <= Hi) & fin
-        out = ((hi < Lo) | (lo > Ho)) & fin
-        per = self.periodic
-        if per.any():
-            a, b = lo[per], hi[per]
-            Li, Hi, Lo, Ho = Li[per], Hi[per], Lo[per], Ho[per]
-            fp = fin[per]
-            short = fp & (b - a < 0.999 * TWO_PI_LO)    # less than a turn: test its shifts
-            a0 = np.where(short, a, 0.0)
-            b0 = np.where(short, b, 0.0)
-            # inside: the only candidate shift puts a in [L, L + 2 pi)
-            k0 = np.floor((a0 - Li) / TWO_PI_LO)
-            pin = np.zeros(a.shape, bool)
-            for dk in (-1.0, 0.0, 1.0):
-                sl, sh = shift_2pi(a0, b0, k0 + dk)
-                pin |= (sl >= Li) & (sh <= Hi)
-            # outside: no shift meets [L, H]; only k in [(a - H) / 2 pi, (b - L) / 2 pi] can
-            kmin = np.floor((a0 - Ho) / TWO_PI_LO) - 1.0
-            kmax = np.ceil((b0 - Lo) / TWO_PI_LO) + 1.0
-            meet = np.zeros(a.shape, bool)
-            for dk in range(int(np.max(kmax - kmin, initial=0.0)) + 1):
-                k = kmin + dk
-                sl, sh = shift_2pi(a0, b0, k)
-                meet |= (k <= kmax) & (sh >= Lo) & (sl <= Ho)
-            full = self.full[per][:, None]
-            ins[per] = full | (short & pin)
-            out[per] = ~full & short & ~meet
-        return np.all(ins, axis=0), np.any(out, axis=0)
+        """``(inside, outside)`` of (n, N) enclosures, by the project's one modulo-2 pi box
+        test (:func:`intervalws.solve_kernels.inside_mod` against the inner ends of the
+        limits, :func:`~intervalws.solve_kernels.disjoint_mod` against the outer ends; a
+        periodic coordinate has period 2 pi, any other 0). A coordinate whose range is a
+        whole turn is inside at every finite point and never outside: its box is the whole
+        line, compared without period."""
+        lo = np.asarray(lo, float).T
+        hi = np.asarray(hi, float).T
+        period = np.where(self.periodic & ~self.full, 2 * np.pi, 0.0)
+        def ends(a, b):
+            return np.where(self.full, -np.inf, a), np.where(self.full, np.inf, b)
+        inside = inside_mod(lo, hi, *ends(self.lo_in, self.hi_in), period)
+        outside = disjoint_mod(lo, hi, *ends(self.lo_out, self.hi_out), period)
+        return inside, outside
 
 
 class Determinants:
