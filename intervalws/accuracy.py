@@ -97,9 +97,9 @@ from .accuracy_bounds import (JointError, error_kernels, evaluate_kernel, interv
                               jacobian_enclosure, joint_jet, pose_axes, pose_error)
 from .accuracy_map import AccuracyMap, ConditionMap, accuracy_map, condition_map
 from .codegen import IntervalFunction
-from .continuation import (TIME, TimePath, kinematics, leg_roots, local_root, one_thread,
-                           parse_path, parse_time, start_vector, track)
+from .continuation import TIME, local_root, one_thread, track
 from .errors import InputError, ModelError
+from .trajectory import path_start
 
 __all__ = ["accuracy", "AccuracyResult", "AccuracyMap", "accuracy_map", "condition_map",
            "ConditionMap", "JointError", "pose_error", "interval_solve",
@@ -184,66 +184,17 @@ class AccuracyResult:
 
 
 def _track_branch(model, pose, t, working_mode, start):
-    """The certified IKP branch of the pose path (:func:`intervalws.continuation.track`)."""
-    if not (isinstance(t, (tuple, list)) and len(t) == 2):
-        raise ModelError(_FILE, "t", f"expected (t0, t1), got {t!r}")
-    (e0, (t0, _)), (e1, (_, t1)) = parse_time(t[0], "t[0]"), parse_time(t[1], "t[1]")
-    if not (t0 < t1):
-        raise ModelError(_FILE, "t", f"t0 must be below t1, got t0 = {t[0]}, t1 = {t[1]}")
-    kin = kinematics(model, "pose")
-    exprs = parse_path(model, pose, list(model.pose_names), "pose")
-    path = TimePath(exprs)
-    d0, bad0 = path.point(t0)
-    if bad0[0]:
-        raise ModelError(_FILE, "pose", f"the trajectory is not defined at t0 = {t0}")
-    d0 = d0[:, 0]
-    wm = None
-    if start is not None:
-        if working_mode is not None:
-            raise InputError("give working_mode or start, not both")
-        u_start = start_vector(start, kin.U_names, "start")
-        x, ok, _ = kin.problem.newton(d0[:, None], u_start[:, None])
-        if not ok[0] or np.max(np.abs(x[:, 0] - u_start) / (1 + np.abs(u_start))) > 1e-6:
-            raise ModelError(_FILE, "start", "the start joints are not an IKP solution at the "
-                             "start pose")
-        u0 = x[:, 0]
-
-        def check_start(br, clo, chi):
-            return bool(np.all(u_start >= clo) and np.all(u_start <= chi))
-    else:
-        if working_mode is None:
-            raise InputError("give working_mode= (decoupled legs) or start= (joint values at t0)")
-        if kin.legs is None:
-            raise ModelError(_FILE, "working_mode", f"working_mode needs a decoupled model; "
-                             f"{model.name} is not: give start= (joint values at t0)")
-        try:
-            wm = tuple(int(v) for v in working_mode)
-        except (TypeError, ValueError):
-            wm = None
-        if wm is None or len(wm) != kin.m or any(v not in (1, -1) for v in wm) or \
-                any(float(v) != int(v) for v in working_mode):
-            raise ModelError(_FILE, "working_mode", f"a working mode is {kin.m} signs +1/-1 "
-                             f"(one per leg), got {working_mode!r}")
-        try:
-            u0 = leg_roots(kin, d0, wm)
-        except ValueError as exc:
-            raise ModelError(_FILE, "pose", f"the start pose {_fmt(model.pose_names, d0)} is "
-                             f"outside the workspace of working mode {wm}: {exc}") from None
-
-        def check_start(br, clo, chi):
-            return True
+    """The certified IKP branch of the pose path (:func:`intervalws.trajectory.path_start`,
+    then :func:`intervalws.continuation.track`), followed to t1 or a ModelError."""
+    st = path_start(model, "pose", pose, t, working_mode, start, file=_FILE)
     with one_thread():
-        br = track(kin, path, t0, t1, u0, wm, check_start, wm=wm)
-    if br.fail is not None or len(br.b) == 0 or br.b[-1] < t1:
-        tf = br.b[-1] if len(br.b) else t0
+        br = track(st.kin, st.path, st.t0, st.t1, st.u0, st.wm, st.check_start, wm=st.wm)
+    if br.fail is not None or len(br.b) == 0 or br.b[-1] < st.t1:
+        tf = br.b[-1] if len(br.b) else st.t0
         raise ModelError(_FILE, "pose", f"the trajectory leaves the workspace of working mode "
-                         f"{wm if wm else 'of start'} near t = {tf:.9g} (the IKP branch cannot "
-                         f"be continued: {br.fail[1] if br.fail else 'stopped'})")
-    return kin, path, br, exprs, (t0, t1), wm
-
-
-def _fmt(names, vals):
-    return "(" + ", ".join(f"{n} = {float(v):.6g}" for n, v in zip(names, vals)) + ")"
+                         f"{st.wm if st.wm else 'of start'} near t = {tf:.9g} (the IKP branch "
+                         f"cannot be continued: {br.fail[1] if br.fail else 'stopped'})")
+    return st.kin, st.path, br, st.exprs, (st.t0, st.t1), st.wm
 
 
 def _evaluate_steps(tkin, path, path2, br, kin, jerr, a, b, axes):

@@ -17,8 +17,9 @@ the trajectory is then never called singularity-free.
 singular. They are found by running the same continuation on every other working mode of a
 decoupled model and keeping its certified roots that the followed branch does not share.
 
-:func:`check_trajectory` runs in three steps: the start (inputs, the first root and how the
-branch is chosen), the followed branch (continuation, analysis, verdict), and the spurious
+:func:`check_trajectory` runs in three steps: the start (:func:`path_start`: inputs, the first
+root and how the branch is chosen; :func:`intervalws.accuracy` starts the same way), the
+followed branch (continuation, analysis, verdict), and the spurious
 roots on the other working modes.
 
 Examples
@@ -46,7 +47,7 @@ from .continuation import (TimePath, analyse, format_values, kinematics, leg_roo
                            sign_of, start_vector, track, within_limits)
 from .errors import InputError, ModelError
 
-__all__ = ["check_trajectory", "TrajectoryResult", "Spurious"]
+__all__ = ["check_trajectory", "TrajectoryResult", "Spurious", "path_start", "PathStart"]
 
 _FILE = "<trajectory>"
 
@@ -194,9 +195,11 @@ def check_trajectory(model, pose=None, joints=None, t=(0, 1), working_mode=None,
     Raises
     ------
     ModelError (a ValueError)
-        Unknown or missing coordinate, unparsable expression, bad time range.
-    ValueError
-        Inconsistent options (working mode on a coupled model, start not a configuration).
+        Unknown or missing coordinate, unparsable expression, bad time range, a working
+        mode that is not one sign per leg (or on a coupled model), a start that is not a
+        configuration, a start pose outside the working mode's workspace.
+    InputError (a ValueError)
+        Missing or inconsistent options (pose= and joints=, working_mode= and start=).
 
     Examples
     --------
@@ -218,7 +221,14 @@ def check_trajectory(model, pose=None, joints=None, t=(0, 1), working_mode=None,
 
 
 def _check(model, pose, joints, t, working_mode, start, tol, max_pieces, eps, spurious):
-    st = _start(model, pose, joints, t, working_mode, start, tol, eps)
+    if (pose is None) == (joints is None):
+        raise InputError("give exactly one of pose= (a pose path) or joints= (a joint path)")
+    if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-6):
+        raise InputError(f"tol must be in (0, 1e-6], got {tol!r}")
+    eps = tol if eps is None else float(eps)
+    kind = "pose" if pose is not None else "joints"
+    st = SimpleNamespace(**path_start(model, kind, pose if kind == "pose" else joints, t,
+                                      working_mode, start)._asdict(), tol=tol, eps=eps)
     br = track(st.kin, st.path, st.t0, st.t1, st.u0, st.wm, st.check_start, wm=st.wm,
                max_pieces=max_pieces)
     wm = st.wm
@@ -242,67 +252,93 @@ def _check(model, pose, joints, t, working_mode, start, tol, max_pieces, eps, sp
         _rows=v.rows, tol=st.tol, eps=st.eps)
 
 
-def _start(model, pose, joints, t, working_mode, start, tol, eps):
-    """Step 1: the inputs checked and parsed, the kinematics, the path, the float root at
-    t0 and how the first sheet is accepted (``check_start``): start= must lie in it, or the
-    working mode's signs are certified on every sheet."""
-    if (pose is None) == (joints is None):
-        raise InputError("give exactly one of pose= (a pose path) or joints= (a joint path)")
-    if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-6):
-        raise InputError(f"tol must be in (0, 1e-6], got {tol!r}")
-    eps = tol if eps is None else float(eps)
+#: Step 1 of a certified path: the kinematics, the parsed path, the float root ``u0`` at
+#: ``t0`` and ``check_start(branch, clo, chi)``, the test that accepts the first sheet (it
+#: must hold the given start, or: always, the working mode's signs being certified on every
+#: sheet). ``wm`` is the working mode given (None for ``start=``).
+PathStart = namedtuple("PathStart", "kind kin exprs path t0 t1 d0 u0 wm check_start")
+
+
+def path_start(model, kind, spec, t, working_mode=None, start=None, file=_FILE):
+    """The start of a certified branch along a path (step 1 of :func:`check_trajectory`,
+    also that of :func:`intervalws.accuracy`): the inputs checked and parsed, and the root
+    at t0 on the branch given by ``working_mode`` (decoupled pose paths: one sign of
+    dF_i/dq_i per leg) or by ``start`` (a configuration at t0, which Newton must keep).
+
+    ``kind`` is ``"pose"`` (``spec`` a pose path) or ``"joints"`` (a joint path, followed
+    from ``start``, pose values). A wrong value of ``t``, the path, ``working_mode`` or
+    ``start`` is a :class:`ModelError` naming it (``file`` names the caller); a missing or
+    conflicting option an :class:`InputError`. Returns a :data:`PathStart`.
+
+    >>> import intervalws as iw
+    >>> m = iw.load_model("orthoglide")
+    >>> st = path_start(m, "pose", {"x": "t/10", "y": "0", "z": "0"}, (0, 1),
+    ...                 working_mode=(1, 1, 1))
+    >>> [round(float(v), 6) for v in st.u0], st.wm
+    ([2.0, 2.0, 2.0], (1, 1, 1))
+    """
     if not (isinstance(t, (tuple, list)) and len(t) == 2):
-        raise ModelError(_FILE, "t", f"expected (t0, t1), got {t!r}")
+        raise ModelError(file, "t", f"expected (t0, t1), got {t!r}")
     (e0, (t0, _)), (e1, (_, t1)) = parse_time(t[0], "t[0]"), parse_time(t[1], "t[1]")
     if not (t0 < t1) or enclose_constant(e1 - e0)[0] <= 0:      # t0 < t1 proven exactly
-        raise ModelError(_FILE, "t", f"t0 must be below t1, got t0 = {t[0]}, t1 = {t[1]}")
-    kind = "pose" if pose is not None else "joints"
+        raise ModelError(file, "t", f"t0 must be below t1, got t0 = {t[0]}, t1 = {t[1]}")
     kin = kinematics(model, kind)
-    if kind == "pose":
-        exprs = parse_path(model, pose, list(model.pose_names), "pose")
-    else:
-        exprs = parse_path(model, joints, list(model.joint_names), "joints")
-        if working_mode is not None:
-            raise InputError("working_mode applies to pose paths; a joint path follows the "
-                             "assembly mode through start= (pose values at t0)")
+    names = model.pose_names if kind == "pose" else model.joint_names
+    exprs = parse_path(model, spec, list(names), kind)
+    if kind == "joints" and working_mode is not None:
+        raise InputError("working_mode applies to pose paths; a joint path follows the "
+                         "assembly mode through start= (pose values at t0)")
+    if start is not None and working_mode is not None:
+        raise InputError("give working_mode or start, not both")
     path = TimePath(exprs)
     d0, bad0 = path.point(t0)
     if bad0[0]:
-        raise InputError(f"the trajectory is not defined at t0 = {t0}")
-    st = SimpleNamespace(kind=kind, kin=kin, path=path, t0=t0, t1=t1, d0=d0[:, 0], tol=tol,
-                         eps=eps, wm=None)
+        raise ModelError(file, kind, f"the trajectory is not defined at t0 = {t0}")
+    d0 = d0[:, 0]
     if start is not None:
-        st.u0, st.check_start = _given_start(kin, st.d0, start, t0)
-        if working_mode is not None:
-            raise InputError("give working_mode or start, not both")
-        return st
+        u0, check_start = _given_start(kin, d0, start, t0, file)
+        return PathStart(kind, kin, exprs, path, t0, t1, d0, u0, None, check_start)
     if kind == "joints":
         raise InputError("a joint path needs start= (the pose values at t0)")
     if working_mode is None:
         raise InputError("give working_mode= (decoupled legs) or start= (joint values at t0)")
+    wm = _working_mode(model, kin, working_mode, file)
+    try:
+        u0 = leg_roots(kin, d0, wm)
+    except ValueError as exc:
+        raise ModelError(file, "pose", f"the start pose {format_values(kin.D_names, d0)} is "
+                         f"outside the workspace of working mode {wm}: {exc}") from None
+    return PathStart(kind, kin, exprs, path, t0, t1, d0, u0, wm,
+                     lambda br, clo, chi: True)  # the signs are certified on every sheet
+
+
+def _working_mode(model, kin, working_mode, file):
+    """``working_mode`` as a tuple of one sign +1/-1 per leg of a decoupled model."""
     if kin.legs is None:
-        raise InputError(f"working_mode needs a decoupled model; {model.name} is not: "
-                         "give start= (joint values at t0)")
-    wm = tuple(int(v) for v in working_mode)
-    if len(wm) != kin.m or any(v not in (1, -1) for v in wm):
-        raise InputError(f"working_mode must be {kin.m} signs +1/-1, got {working_mode!r}")
-    st.wm = wm
-    st.u0 = leg_roots(kin, st.d0, wm)
-    st.check_start = lambda br, clo, chi: True   # the signs are certified on every sheet
-    return st
+        raise ModelError(file, "working_mode", f"working_mode needs a decoupled model; "
+                         f"{model.name} is not: give start= (joint values at t0)")
+    try:
+        wm = tuple(int(v) for v in working_mode)
+        exact = all(float(v) == w for v, w in zip(working_mode, wm))
+    except (TypeError, ValueError):
+        wm, exact = (), False
+    if not exact or len(wm) != kin.m or any(v not in (1, -1) for v in wm):
+        raise ModelError(file, "working_mode", f"working_mode must be {kin.m} signs +1/-1 "
+                         f"(a working mode: one sign per leg), got {working_mode!r}")
+    return wm
 
 
-def _given_start(kin, d0, start, t0):
+def _given_start(kin, d0, start, t0, file):
     """The root at t0 from start= (Newton must stay on it) and the test of the first sheet:
     its box must hold the given configuration."""
     u_start = start_vector(start, kin.U_names, "start")
     x, ok, _ = kin.problem.newton(d0[:, None], u_start[:, None])
     if not ok[0]:
-        raise InputError(f"start: Newton from {format_values(kin.U_names, u_start)} does not "
-                         f"converge to a configuration at t0 = {t0}")
+        raise ModelError(file, "start", f"Newton from {format_values(kin.U_names, u_start)} "
+                         f"does not converge to a configuration at t0 = {t0}")
     u0 = x[:, 0]
     if np.max(np.abs(u0 - u_start) / (1 + np.abs(u_start))) > 1e-6:
-        raise InputError(f"start {format_values(kin.U_names, u_start)} is not a "
+        raise ModelError(file, "start", f"{format_values(kin.U_names, u_start)} is not a "
                          f"configuration at t0 = {t0} (nearest root "
                          f"{format_values(kin.U_names, u0)})")
 

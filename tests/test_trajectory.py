@@ -262,6 +262,27 @@ def test_bad_options(model):
         check_trajectory(model, pose=p, t=(0, 1), start={"q": 1, "rho2": 1, "rho3": 1})
 
 
+def test_path_start_is_shared_by_check_trajectory_and_accuracy(model):
+    """One start step (trajectory.path_start) for both: the same ModelError for a working
+    mode that is not one integer sign per leg (1.5 is not rounded to 1), and for a start
+    pose out of reach; the same root at t0."""
+    from intervalws.trajectory import path_start
+    p = {"x": "t/10", "y": "0", "z": "0"}
+    for bad in [(1.5, 1, 1), ("a", 1, 1), (1, 1), (1, 1, 0)]:
+        with pytest.raises(ModelError, match="working_mode must be"):
+            check_trajectory(model, pose=p, t=(0, 1), working_mode=bad)
+        with pytest.raises(ModelError, match="working_mode must be"):
+            iw.accuracy(model, p, t=(0, 1), joint_error=1e-5, working_mode=bad)
+    far = {"x": "3 + t", "y": "0", "z": "0"}
+    with pytest.raises(ModelError, match="outside the workspace"):
+        check_trajectory(model, pose=far, t=(0, 1), working_mode=(1, 1, 1))
+    with pytest.raises(ModelError, match="t0 must be below t1"):
+        iw.accuracy(model, p, t=("pi", 3), joint_error=1e-5, working_mode=(1, 1, 1))
+    a = path_start(model, "pose", p, (0, 1), working_mode=(1, 1, 1))
+    b = path_start(model, "pose", p, (0, 1), start=dict(zip(a.kin.U_names, a.u0)))
+    assert np.allclose(a.u0, b.u0) and a.wm == (1, 1, 1) and b.wm is None
+
+
 def test_joint_limit_crossing(model):
     """rho1 = x + sqrt(4 - y^2 - z^2) crosses 0 at t* = 10 (sqrt(7/2) - 9/5)."""
     res = check_trajectory(model, pose={"x": "-9/5 - t/10", "y": "1/2", "z": "1/2"},
