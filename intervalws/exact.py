@@ -48,6 +48,7 @@ import sympy
 from flint import arb, ctx, fmpq, fmpz
 
 from .errors import CodegenError
+from .functions import FUNCTIONS, PRINTED
 
 __all__ = ["ConstantError", "enclose", "rational_bounds", "float_down", "float_up",
            "exact_value", "proven_zero", "sign_on_box", "as_double", "START_PREC", "MAX_PREC",
@@ -245,11 +246,17 @@ def _to_arb(e, final, env=None):
     raise ConstantError(f"unsupported function or object '{name}' in the constant {e}")
 
 
-_UNARY = {
-    sympy.sin: arb.sin, sympy.cos: arb.cos, sympy.tan: arb.tan, sympy.exp: arb.exp,
-    sympy.log: arb.log, sympy.atan: arb.atan, sympy.asin: arb.asin, sympy.acos: arb.acos,
-    sympy.Abs: abs,
-}
+def _rule(context, name):
+    """The function ``name`` of :data:`intervalws.functions.FUNCTIONS` in the ball or
+    interval ``context`` (``arb``, mpmath's ``iv``): its method of that name, Python's
+    ``abs`` for abs."""
+    return abs if name == "abs" else getattr(context, name)
+
+
+#: The Arb rule of every one-argument function of the table that is a sympy class (sqrt is
+#: a power, atan2 takes two arguments: both have rules of their own).
+_UNARY = {f.sympy: _rule(arb, n) for n, f in FUNCTIONS.items()
+          if f.arity == 1 and isinstance(f.sympy, type)}
 
 
 def _pow(e, final, env=None):
@@ -530,6 +537,7 @@ def sign_on_box(expr, box):
     from mpmath.libmp import mpf_sign
 
     expr = sympy.sympify(expr)
+    iv_rules = {c: _rule(iv, f.name) for c, f in PRINTED.items()}
     env = {}
     for sym, (a, b) in box.items():
         lo, hi = enclose(a)[0], enclose(b)[1]
@@ -556,8 +564,8 @@ def sign_on_box(expr, box):
         if isinstance(e, sympy.Pow) and e.exp.is_Rational and e.exp.q == 2:
             r = iv.sqrt(ev(e.base))
             return r ** int(e.exp.p)
-        fn = {sympy.exp: iv.exp, sympy.log: iv.log, sympy.sin: iv.sin, sympy.cos: iv.cos,
-              sympy.Abs: abs}.get(e.func)
+        # the functions with an interval rule in kernels (functions.PRINTED)
+        fn = iv_rules.get(e.func)
         if fn is None or len(e.args) != 1:
             raise ConstantError(f"no interval rule for {e}")
         return fn(ev(e.args[0]))

@@ -292,3 +292,35 @@ def test_float_bounds_of_zero_constant():
     z = log(6) - log(2) - log(3)
     lo, hi = _float_bounds([(z, z + 1)])
     assert lo[0] <= 0 <= hi[0]
+
+
+# -- one function table: exact.py's rules are read from functions.FUNCTIONS -----------------
+
+def test_every_function_of_the_table_is_enclosed_exactly():
+    """Each function a constant may use (functions.PARAMETER_FUNCTIONS) has an Arb rule: its
+    value at 2/7 (atan2 at (2/7, -1), a second-quadrant angle) is enclosed and holds
+    mpmath's 50-digit value; each function with an interval kernel (functions.PRINTED) has a
+    rule in sign_on_box: on [1/4, 1/2] the sign proven is the true one."""
+    from intervalws.exact import sign_on_box
+    from intervalws.functions import FUNCTIONS, PARAMETER_FUNCTIONS, PRINTED
+    with mpmath.workdps(50):
+        a = sympy.Rational(2, 7)
+        for name, (fn, arity) in PARAMETER_FUNCTIONS.items():
+            e = fn(a) if arity == 1 else fn(a, -1)
+            g = mpmath.fabs if name == "abs" else getattr(mpmath, name)
+            ref = g(*([mpmath.mpf(2) / 7] + [mpmath.mpf(-1)] * (arity - 1)))
+            lo, hi = enclose(e)
+            tight = hi - lo <= 1e-15 * max(1.0, abs(float(ref)))
+            assert _contains(lo, hi, ref) and tight, name
+        x = sympy.Symbol("x")
+        for f in PRINTED.values():
+            e = f.sympy(x) - f.sympy(sympy.Rational(1, 8))     # its sign on the box
+            g = mpmath.fabs if f.name == "abs" else getattr(mpmath, f.name)
+            ref = [g(v) - g(mpmath.mpf(1) / 8) for v in (mpmath.mpf(1) / 4, mpmath.mpf(1) / 2)]
+            got = sign_on_box(e, {x: (sympy.Rational(1, 4), sympy.Rational(1, 2))})
+            assert got, f.name                                  # a rule ran, a sign proved
+            if "> 0" in got:
+                assert all(r > 0 for r in ref), f.name
+            if "!= 0" in got and "> 0" not in got:
+                assert all(r < 0 for r in ref), f.name
+        assert set(FUNCTIONS) >= set(PARAMETER_FUNCTIONS)
