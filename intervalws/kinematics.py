@@ -216,11 +216,15 @@ class Limits:
         periodic coordinate has period 2 pi, any other 0). A coordinate whose range is a
         whole turn is inside at every finite point and never outside: its box is the whole
         line, compared without period."""
-        lo = np.asarray(lo, float).T
-        hi = np.asarray(hi, float).T
+        # rows are boxes; the four arrays as full-sized C copies (numpy warns when numba
+        # types the views that broadcasting them would make)
+        lo = np.array(np.asarray(lo, float).T, order="C")
+        hi = np.array(np.asarray(hi, float).T, order="C")
         period = np.where(self.periodic & ~self.full, 2 * np.pi, 0.0)
+
         def ends(a, b):
-            return np.where(self.full, -np.inf, a), np.where(self.full, np.inf, b)
+            return (np.broadcast_to(np.where(self.full, -np.inf, a), lo.shape).copy(),
+                    np.broadcast_to(np.where(self.full, np.inf, b), lo.shape).copy())
         inside = inside_mod(lo, hi, *ends(self.lo_in, self.hi_in), period)
         outside = disjoint_mod(lo, hi, *ends(self.lo_out, self.hi_out), period)
         return inside, outside

@@ -159,3 +159,14 @@ def test_several_coordinates_inside_all_outside_any():
     assert out.tolist() == [False, False, True, True]
     e_in, e_out = lim.test(np.empty((2, 0)), np.empty((2, 0)))
     assert e_in.shape == (0,) and e_out.shape == (0,)
+
+
+def test_one_enclosure_no_warning():
+    """One enclosure (N = 1, as ``continuation.within_limits`` asks): the answer, and no
+    numpy FutureWarning about broadcast views handed to numba."""
+    import warnings
+    lim = Limits(["q", "r"], {"q": (-sympy.pi / 2, sympy.pi / 2), "r": (0, 1)}, {"q"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ins, out = lim.test(np.array([[0.1], [0.2]]), np.array([[0.2], [0.3]]))
+    assert ins.tolist() == [True] and out.tolist() == [False]
