@@ -18,6 +18,7 @@ import sympy
 
 from .codegen import IntervalFunction, enclose_constant
 from .errors import ModelError
+from .kinematics import kernel_on_disk, run_kernel
 from .parser import parse_expression
 
 __all__ = ["JointError", "ErrorKernels", "error_kernels", "evaluate_kernel", "interval_solve",
@@ -327,25 +328,9 @@ class JointError:
 
 def evaluate_kernel(f, lo, hi):
     """Run a generated kernel: as Python on small batches (no compilation; its scalar
-    interval operations are the compiled ones), compiled on large ones."""
-    lo = np.ascontiguousarray(lo, dtype=np.float64)
-    hi = np.ascontiguousarray(hi, dtype=np.float64)
-    N = lo.shape[1]
-    fn = f.fn
-    if N > 4000 or not hasattr(fn, "py_func") or _compiled_on_disk(fn):
-        return f(lo, hi)
-    out_lo = np.empty((len(f.exprs), N))
-    out_hi = np.empty((len(f.exprs), N))
-    flag = np.zeros(N, dtype=np.int64)
-    if N:
-        fn.py_func(lo, hi, out_lo, out_hi, flag)
-    return out_lo, out_hi, flag
-
-
-def _compiled_on_disk(fn):
-    from .codegen import cache_dir
-    pyc = cache_dir() / "__pycache__"
-    return any(pyc.glob(f"{fn.__module__}.*.nbi"))
+    interval operations are the compiled ones), compiled on large ones (over 4,000 boxes)
+    or when it is in numba's disk cache (:func:`intervalws.kinematics.run_kernel`)."""
+    return run_kernel(f, lo, hi, np.shape(lo)[1] > 4000 or kernel_on_disk(f.fn))
 
 
 # --------------------------------------------------------------------------------------

@@ -8,7 +8,9 @@ that every trajectory of the model shares: det A and det B (:class:`Determinants
 numerator of the derivative of det A along a path, and the diagonal of ``dE/dU`` (the
 working-mode signs of decoupled legs). :class:`Limits` compares enclosures with joint or
 pose limits (angles modulo 2 pi), :func:`leg_roots` gives the float IKP root of one
-working mode. :mod:`intervalws.continuation` follows branches with them.
+working mode. :mod:`intervalws.continuation` follows branches with them. Kernels of small
+batches run as Python until compiling pays (:class:`LazyKernel`, :func:`run_kernel`; also
+``accuracy_bounds.evaluate_kernel``).
 """
 
 from __future__ import annotations
@@ -25,8 +27,35 @@ from .model import DetForm
 from .solve import Problem, check_periodic, interval_det
 from .solve_kernels import disjoint_mod, inside_mod
 
-__all__ = ["LazyKernel", "Kinematics", "kinematics", "Limits", "Determinants", "leg_roots",
-           "shift_2pi", "TWO_PI_LO", "TWO_PI_HI"]
+__all__ = ["LazyKernel", "kernel_on_disk", "run_kernel", "Kinematics", "kinematics", "Limits",
+           "Determinants", "leg_roots", "shift_2pi", "TWO_PI_LO", "TWO_PI_HI"]
+
+
+def kernel_on_disk(fn):
+    """Whether the generated kernel function ``fn`` (``IntervalFunction.fn``) needs no
+    compilation: it is in numba's disk cache, or runs as Python anyway
+    (``INTERVALWS_PURE_PYTHON``: no ``py_func``)."""
+    if not hasattr(fn, "py_func"):
+        return True
+    pyc = cache_dir() / "__pycache__"
+    return any(pyc.glob(f"{fn.__module__}.*.nbi"))
+
+
+def run_kernel(f, lo, hi, compiled):
+    """``f(lo, hi)`` of an :class:`~intervalws.codegen.IntervalFunction` on (n, N) boxes:
+    its compiled kernel, or (``compiled`` False) the kernel's Python function, whose scalar
+    interval operations are the compiled ones (no compilation; same results)."""
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    hi = np.ascontiguousarray(hi, dtype=np.float64)
+    if compiled:
+        return f(lo, hi)
+    N = lo.shape[1]
+    out_lo = np.empty((len(f.exprs), N))
+    out_hi = np.empty((len(f.exprs), N))
+    flag = np.zeros(N, dtype=np.int64)
+    if N:
+        f.fn.py_func(lo, hi, out_lo, out_hi, flag)
+    return out_lo, out_hi, flag
 
 
 class LazyKernel:
@@ -44,27 +73,12 @@ class LazyKernel:
 
     def _use_compiled(self):
         if self.compiled is None:
-            fn = self.f.fn
-            if not hasattr(fn, "py_func"):              # INTERVALWS_PURE_PYTHON
-                self.compiled = True
-            else:
-                pyc = cache_dir() / "__pycache__"
-                self.compiled = any(pyc.glob(f"{fn.__module__}.*.nbi"))
+            self.compiled = kernel_on_disk(self.f.fn)
         return self.compiled or self.seen > self.threshold
 
     def __call__(self, lo, hi):
-        lo = np.ascontiguousarray(lo, dtype=np.float64)
-        hi = np.ascontiguousarray(hi, dtype=np.float64)
-        N = lo.shape[1]
-        self.seen += N
-        if self._use_compiled():
-            return self.f(lo, hi)
-        out_lo = np.empty((len(self.exprs), N))
-        out_hi = np.empty((len(self.exprs), N))
-        flag = np.zeros(N, dtype=np.int64)
-        if N:
-            self.f.fn.py_func(lo, hi, out_lo, out_hi, flag)
-        return out_lo, out_hi, flag
+        self.seen += np.shape(lo)[1]
+        return run_kernel(self.f, lo, hi, self._use_compiled())
 
 
 class Kinematics:
