@@ -39,8 +39,8 @@ def add_design_command(sub, common=None):
     d.add_argument("--quantity", default="cusps", choices=("cusps", "dkp_max", "aspects"),
                    help="cusps (default: cusp points in the free-joint plane) or dkp_max "
                         "(the maximum number of DKP solutions over generic free joints: "
-                        "certified where a proven lower bound reaches the Bezout bound); "
-                        "aspects is refused with the reason")
+                        "certified where a proven lower bound reaches the Bezout bound) or "
+                        "aspects (the number of aspects, det A != 0, where certified)")
     d.add_argument("--eps", type=float, default=0.05, help="minimum design box width")
     d.add_argument("--method", default="regions", choices=("regions", "sheets"),
                    help="regions (default: counts per component free of the "
@@ -92,7 +92,8 @@ def _dkp_summary(p, vol):
 
 LABELS = dict(cusps=("cusps", "certified number of cusps"),
               dkp_max=("DKP solutions (max)", "certified max. number of DKP solutions\n"
-                       "over generic free joints"))
+                       "over generic free joints"),
+              aspects=("aspects", "certified number of aspects (det A != 0)"))
 
 
 def draw(p, path, title=None):

@@ -108,15 +108,16 @@ semi-axes 1 and b that meets the circle of radius r in at most 4 points. At r = 
 and at b = 1 the ellipse is a circle: at most 2 solutions, so the boxes at b = 1 and a band
 around it keep -1 with the lower bound 2.
 
-Quantity ``"aspects"`` (refused)
---------------------------------
-Certifying the number of aspects of a design needs a proof that no aspect hides inside the
-undecided band around the singular set: every connected component of the regular
-configurations must contain a certified box. A paving shows the components it certifies,
-never that none is missed (a thin one may lie inside the undecided band). The same
-hidden-region problem prevents bounding ``dkp_max`` from above by a paving of the joint
-space, which is why ``dkp_max`` uses the Bezout bound; the aspects have no such bound here,
-so ``design_map(..., quantity="aspects")`` raises ``NotImplementedError`` with this reason.
+Quantity ``"aspects"``
+----------------------
+The number of aspects (connected components of the regular configurations, det A != 0) of
+every design of a set of design cells, where it can be certified; the definition, the
+argument (isotopy over regular design cells, critical points of det A on the configuration
+surface, certified separation and connection) and its hypotheses are in
+:mod:`intervalws.design_aspects`. Implemented for a reduced DKP of one periodic unknown with
+two free periodic joints (``rpr2prr_design``); other shapes raise ``NotImplementedError``
+with the reason. The cells are the dyadic cells of each task (no wider than eps); ``count``
+is -1 on the non-regular band and on components whose count could not be certified.
 
 Distribution
 ------------
@@ -157,6 +158,7 @@ import sympy
 
 from .exact import float_bounds
 from .errors import InputError
+from .design_aspects import aspect_leaves, aspect_system
 from .design_dkp import dkp_leaves, dkp_system
 from .model import as_model, full_circles
 
@@ -165,14 +167,6 @@ __all__ = ["design_map", "design_system", "task_results", "QUANTITIES"]
 QUANTITIES = ("cusps", "dkp_max", "aspects")
 _SYSTEMS = {}           # per process: (model key, design, slice) -> (System, info)
 METHODS = ("regions", "sheets")
-ASPECTS_REFUSED = (
-    "quantity 'aspects' is not implemented yet in design_map: certifying the number of "
-    "aspects of a design needs a proof that no aspect hides inside the undecided band around "
-    "the singular set, i.e. that every connected component of the regular configurations "
-    "(det A != 0, det B != 0) contains a certified box; a paving shows the components it "
-    "certifies, never that none is missed (a thin one may lie inside the undecided band). "
-    "The same hidden-region problem bounds dkp_max from above, which is why dkp_max uses the "
-    "refined Bezout bound instead of a paving; the aspects have no such bound here")
 # rel_scale of the paver = this x eps (per design coordinate): the joint/pose boxes of a design
 # box of width w are bisected down to about (w / (INNER_REL_SCALE eps)) x their domain (half
 # that at eps), independent of the task grid. 200: measured on rpr2prr_design (40 was not
@@ -253,14 +247,15 @@ def design_system(model, names, slice_, quantity="cusps"):
     model = as_model(model)
     if quantity not in QUANTITIES:
         raise InputError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
-    if quantity == "aspects":
-        raise NotImplementedError(ASPECTS_REFUSED)
     key = (model.name, tuple(sorted(model.parameters.items())), tuple(names),
            tuple(sorted((k, str(v)) for k, v in slice_.items())), quantity)
     if key in _SYSTEMS:
         return _SYSTEMS[key]
     if quantity == "dkp_max":
         _SYSTEMS[key] = dkp_system(model, names, slice_)
+        return _SYSTEMS[key]
+    if quantity == "aspects":
+        _SYSTEMS[key] = aspect_system(model, names, slice_)
         return _SYSTEMS[key]
     ps = model.parameter_symbols
     subs = {s: model.parameters[n] for n, s in ps.items() if n not in names}
@@ -359,9 +354,7 @@ def _run_task(spec):
         with open(marker, "w") as f:
             f.write(str(os.getpid()))
         os._exit(17)                      # test hook: this worker dies in the middle of a run
-    from .paver import pave
     from .paving import INSIDE, OUTSIDE, UNDECIDED
-    from .regions import pave_regions
     t0, c0 = time.perf_counter(), time.process_time()
     system, info = design_system(spec["model"], spec["names"], spec["slice"],
                                  spec["quantity"])
@@ -374,6 +367,13 @@ def _run_task(spec):
                     count=count, lower_bound=lowb, complete=True,
                     seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
                     pid=os.getpid())
+    if spec["quantity"] == "aspects":
+        lower, upper, status, count = aspect_leaves(system, lo, hi, np.array(spec["eps"]))
+        return dict(task=spec["task"], lower=lower, upper=upper, status=status, count=count,
+                    complete=True, seconds=time.perf_counter() - t0,
+                    cpu_seconds=time.process_time() - c0, pid=os.getpid())
+    from .paver import pave
+    from .regions import pave_regions
     engine = pave_regions if method == "regions" else pave
     p = engine(system, lo, hi, np.array(spec["eps"]), variables=spec["names"],
                rel_scale=REL_SCALE[method] * np.array(spec["eps"]))
@@ -556,7 +556,8 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
     quantity : "cusps" (number of cusp points in the free-joint plane), "dkp_max" (the
         maximum number of DKP solutions over generic free joints; certified where a proven
         lower bound reaches the Bezout bound, the lower bounds in
-        ``meta["dkp_max_lower"]``); "aspects" raises NotImplementedError with the reason
+        ``meta["dkp_max_lower"]``); "aspects" (the number of aspects, det A != 0, on
+        certified components of regular design cells; :mod:`intervalws.design_aspects`)
     eps : float or one per design coordinate: minimum width of a design box
     client : a dask.distributed Client (or a scheduler address) to run the tasks on
     processes : number of local worker processes when no client is given (default: the
@@ -667,9 +668,9 @@ def design_map(model=None, design=None, *, slice=None, quantity="cusps", eps=0.0
                     slice={k: str(v) for k, v in sl.items()}, quantity=quantity,
                     eps=eps_v.tolist(), grid=list(n) if grid is not None else None,
                     method=method),
-        # the engine that made the counts ("dkp_max" does not use method=: sheets over
-        # (design box) x {joint point} and the Bezout bound, design_dkp)
-        method="dkp_max" if quantity == "dkp_max" else method,
+        # the engine that made the counts ("dkp_max", "aspects" do not use method=:
+        # design_dkp, design_aspects)
+        method=quantity if quantity in ("dkp_max", "aspects") else method,
         system=info, tasks=len(tasks), grid=list(n), tasks_done=len(results),
         task_seconds=task_s, task_cpu_seconds=task_cpu, executor=executor,
         elapsed_s=time.perf_counter() - t0)

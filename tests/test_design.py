@@ -218,9 +218,11 @@ def test_bad_input(kw, msg):
 
 
 def test_not_implemented_quantities():
+    # aspects is implemented for rpr2prr_design's shape (tests/test_design_aspects.py); a
+    # model of another shape (three free joints here) is refused with the reason
     for q in ("aspects",):
-        with pytest.raises(NotImplementedError, match="not implemented yet"):
-            design_map(MODEL, {"b": (1, 2)}, slice=SLICE, quantity=q, processes=1)
+        with pytest.raises(NotImplementedError, match="free joints"):
+            design_map(MODEL, {"b": (1, 2)}, slice={}, quantity=q, processes=1)
 
 
 def test_unreachable_client():

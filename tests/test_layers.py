@@ -22,7 +22,8 @@ LAYERS = {
     4: ("graph", "connectivity", "boxes"),                        # box sets, adjacency
     5: ("regions", "paving", "setinv", "paver"),                           # pavers
     6: ("maps", "legs"),                                          # map front end
-    7: ("design", "design_dkp", "accuracy", "cusps", "characteristic", "assembly", "aspects",
+    7: ("design", "design_dkp", "design_aspects", "accuracy", "cusps", "characteristic",
+        "assembly", "aspects",
         "points", "trajectory", "cuspboxes", "kinematics", "continuation", "accuracy_bounds",
         "accuracy_map", "assembly_search", "uniqueness", "cusp_whitney"),         # analyses
     8: ("cli", "cli_accuracy", "cli_design", "cli_args", "report", "plotting",

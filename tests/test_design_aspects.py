@@ -1,0 +1,88 @@
+"""design_map(..., quantity="aspects") (issue 14): the certified number of aspects of
+rpr2prr_design designs against an independent voxel oracle (tests/oracle_aspects.py)."""
+
+import os
+
+import numpy as np
+import pytest
+
+from intervalws.design import design_map
+from intervalws.design_aspects import aspect_system, aspects_at
+from intervalws.model import as_model
+from oracle_aspects import aspect_count
+
+MODEL = "rpr2prr_design"
+SLICE = {"rho1": 1}
+SLOW = os.environ.get("INTERVALWS_SLOW") == "1"
+# a window across the 2 / 4 aspects transition (see the README's aspects map)
+WINDOW = {"b": (0.3, 0.7), "L2": (0.3, 0.7)}
+
+
+@pytest.fixture(scope="module")
+def window():
+    return design_map(MODEL, WINDOW, slice=SLICE, quantity="aspects", eps=0.05, processes=1)
+
+
+def _random_inside(p, n, rng):
+    """n random designs inside certified boxes of p (box chosen by area)."""
+    sel = np.nonzero(p.count >= 0)[0]
+    w = np.prod(p.upper[sel] - p.lower[sel], axis=1)
+    k = rng.choice(sel, size=n, p=w / w.sum())
+    t = rng.random((n, p.lower.shape[1]))
+    return p.lower[k] + t * (p.upper[k] - p.lower[k]), p.count[k]
+
+
+def test_window_counts_equal_the_oracle(window):
+    p = window
+    assert p.complete and p.meta["quantity"] == "aspects" and p.meta["method"] == "aspects"
+    assert set(np.unique(p.count)) >= {-1, 2, 4}
+    # the source's "RPR-2PRR: 2 aspects" holds for part of the window (and 4 elsewhere)
+    d, c = _random_inside(p, 6, np.random.default_rng(14))
+    for (b, L2), k in zip(d, c):
+        assert aspect_count(b, L2, 1.0, N=64)[0] == k, (b, L2, k)
+
+
+def test_band_holds_the_transition(window):
+    # stage A soundness: along a line of designs crossing the window, the oracle's count
+    # changes only inside non-regular (undecided) cells, never inside a certified one
+    p = window
+    (b0, b1), (l0, l1) = WINDOW["b"], WINDOW["L2"]
+    pts = np.stack([np.linspace(b0, b1, 41)[1:-1], np.full(39, 0.5 * (l0 + l1))], 1)
+    box = p.locate(pts)
+    counts = [aspect_count(b, L2, 1.0, N=64)[0] for b, L2 in pts]
+    certified = p.count[box] >= 0
+    assert len(set(counts)) > 1, "the line must cross the transition"
+    for i in range(len(pts) - 1):
+        if counts[i] != counts[i + 1]:
+            # the change lies between two samples: one of them is off the certified cells,
+            # or they lie in certified cells of different counts (a band between them)
+            assert not (certified[i] and certified[i + 1] and box[i] == box[i + 1])
+    assert np.all(p.count[box][certified] == np.array(counts)[certified])
+    # two certified cells of different counts on the line are separated by undecided ones
+    ci = np.nonzero(certified)[0]
+    jumps = [(i, j) for i, j in zip(ci[:-1], ci[1:]) if p.count[box[i]] != p.count[box[j]]]
+    assert jumps and all(j > i + 1 for i, j in jumps)
+
+
+def test_aspects_at_two_and_four():
+    a, info = aspect_system(as_model(MODEL), ["b", "L2"], SLICE)
+    assert info["det_factor"] == "-1" and info["guards"] == ["x", "y", "S2", "S3"]
+    assert aspects_at(a, np.array([0.7, 0.4])) == 2 == aspect_count(0.7, 0.4)[0]
+    assert aspects_at(a, np.array([0.5, 0.3])) == 4 == aspect_count(0.5, 0.3)[0]
+
+
+def test_wrong_shape_is_refused():
+    with pytest.raises(NotImplementedError, match="reduced DKP has 3 unknowns"):
+        design_map("3rpr", {"A2x": (15, 16)}, slice={"rho1": 15}, quantity="aspects",
+                   processes=1)
+    with pytest.raises(NotImplementedError, match="3 free joints"):
+        design_map(MODEL, {"b": (1, 2)}, slice={}, quantity="aspects", processes=1)
+
+
+@pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: the full aspects map")
+def test_full_map_against_the_oracle():
+    p = design_map(MODEL, {"b": (0.2, 2.5), "L2": (0.1, 3.0)}, slice=SLICE,
+                   quantity="aspects", eps=0.05, processes=2)
+    d, c = _random_inside(p, 120, np.random.default_rng(0))
+    bad = [(b, L2, k) for (b, L2), k in zip(d, c) if aspect_count(b, L2, 1.0, N=96)[0] != k]
+    assert not bad
