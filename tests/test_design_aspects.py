@@ -83,6 +83,10 @@ def test_wrong_shape_is_refused():
 def test_full_map_against_the_oracle():
     p = design_map(MODEL, {"b": (0.2, 2.5), "L2": (0.1, 3.0)}, slice=SLICE,
                    quantity="aspects", eps=0.05, processes=2)
-    d, c = _random_inside(p, 120, np.random.default_rng(0))
-    bad = [(b, L2, k) for (b, L2), k in zip(d, c) if aspect_count(b, L2, 1.0, N=96)[0] != k]
+    assert sum(p.box_volumes()[p.count >= 0]) >= 0.85 * 2.3 * 2.9
+    d, c = _random_inside(p, 200, np.random.default_rng(0))
+    # the voxel oracle misses thin necks of an aspect next to a transition at N = 96 (e.g.
+    # b = 2, L2 = 1.1: 4 at N = 96, 2 at N = 160 and 224); a disagreement is re-checked finer
+    bad = [(b, L2, k) for (b, L2), k in zip(d, c) if aspect_count(b, L2, 1.0, N=96)[0] != k
+           and aspect_count(b, L2, 1.0, N=224)[0] != k]
     assert not bad
