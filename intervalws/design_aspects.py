@@ -165,6 +165,9 @@ class AspectSystem:
                 f"free periodic joints")
         phi, a2, a3 = self.unknowns
         f = _compact_equation(model, eqs, elim)
+        if sympy.expand(f - F[0]) != 0:
+            raise NotImplementedError(f"quantity 'aspects' of {model.name}: the reduced "
+                                      f"equation is not the substituted one")
         self.c = _det_factor(model, eqs, elim, f, phi)
         fp, f2, f3 = (sympy.diff(f, v) for v in (phi, a2, a3))
         fpp = sympy.diff(fp, phi)

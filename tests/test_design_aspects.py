@@ -79,6 +79,39 @@ def test_wrong_shape_is_refused():
         design_map(MODEL, {"b": (1, 2)}, slice={}, quantity="aspects", processes=1)
 
 
+def test_cli_aspects(tmp_path):
+    import io
+    import json
+    from intervalws.cli import main
+    buf = io.StringIO()
+    rc = main(["design", MODEL, "--param", "b=0.5:0.55", "--param", "L2=0.7:0.75", "--slice",
+               "rho1=1", "--quantity", "aspects", "--processes", "1", "--out", str(tmp_path)],
+              out=buf)
+    assert rc == 0 and "certified" in buf.getvalue()
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["quantity"] == "aspects" and s["method"] == "aspects"
+    assert s["area_by_count"] == {"2": pytest.approx(0.05 * 0.05)}
+    assert (tmp_path / "design_map.png").exists()
+
+
+@pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: serial, processes and dask")
+def test_executors_give_identical_arrays():
+    pytest.importorskip("dask.distributed")
+    from dask.distributed import Client, LocalCluster
+    two = design_map(MODEL, WINDOW, slice=SLICE, quantity="aspects", eps=0.05, processes=2,
+                     grid=2)
+    serial = design_map(MODEL, WINDOW, slice=SLICE, quantity="aspects", eps=0.05,
+                        processes=1, grid=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cl, \
+            Client(cl) as client:
+        dk = design_map(MODEL, WINDOW, slice=SLICE, quantity="aspects", eps=0.05,
+                        client=client, grid=2)
+    for p in (two, dk):
+        assert np.array_equal(p.lower, serial.lower) and np.array_equal(p.upper, serial.upper)
+        assert np.array_equal(p.count, serial.count)
+        assert np.array_equal(p.status, serial.status)
+
+
 @pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: the full aspects map")
 def test_full_map_against_the_oracle():
     p = design_map(MODEL, {"b": (0.2, 2.5), "L2": (0.1, 3.0)}, slice=SLICE,
