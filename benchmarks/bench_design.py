@@ -5,6 +5,7 @@ L3, rho1) on N workers.
     python benchmarks/bench_design.py            # b in [1.8, 2.3] x L2 in [0.9, 1.4], rho1 = 1
     python benchmarks/bench_design.py --box 0.2:2.5,0.1:3 --grid 3,4 --no-sheets
     python benchmarks/bench_design.py --map3d out/design3d/design_map.npz   # + a 3-D map's cost
+    python benchmarks/bench_design.py --quantity aspects     # the aspects map (no sheet engine)
 
 The estimate: the measured CPU time per eps^2 design cell of the serial map (sum of task times
 / (area / eps^2)) times the number of eps^4 cells of the 4-D box; divided by N workers (tasks
@@ -52,27 +53,32 @@ def main(argv=None):
     ap.add_argument("--no-sheets", action="store_true", help="skip the sheet engine run")
     ap.add_argument("--dask", action="store_true", help="also time a dask LocalCluster")
     ap.add_argument("--map3d", default=None, help="a saved 3-D design map (npz)")
+    ap.add_argument("--quantity", default="cusps", choices=("cusps", "aspects"),
+                    help="the quantity mapped (aspects: no sheet-engine run)")
     args = ap.parse_args(argv)
     import intervalws as iw
     (b0, b1), (l0, l1) = [tuple(float(x) for x in r.split(":")) for r in args.box.split(",")]
     design = {"b": (b0, b1), "L2": (l0, l1)}
     grid = [int(g) for g in args.grid.split(",")]
-    kw = dict(slice={"rho1": args.rho1}, eps=args.eps, grid=grid)
+    kw = dict(slice={"rho1": args.rho1}, eps=args.eps, grid=grid, quantity=args.quantity)
+    args.no_sheets |= args.quantity == "aspects"
     # warm-up: compile / load the kernels once (not timed)
     for m in ("regions",) + (() if args.no_sheets else ("sheets",)):
         iw.design_map("rpr2prr_design", {"b": (b0, b0 + args.eps / 2),
                                          "L2": (l0, l0 + args.eps / 2)},
-                      processes=1, slice=kw["slice"], eps=args.eps, method=m)
+                      processes=1, slice=kw["slice"], eps=args.eps, method=m,
+                      quantity=args.quantity)
     area = (b1 - b0) * (l1 - l0)
     rows = []
     t = time.perf_counter()
     ser = iw.design_map("rpr2prr_design", design, processes=1, **kw)
     t_ser = time.perf_counter() - t
-    rows.append(("regions, serial", t_ser, ser))
+    eng = "regions" if args.quantity == "cusps" else args.quantity
+    rows.append((f"{eng}, serial", t_ser, ser))
     t = time.perf_counter()
     par = iw.design_map("rpr2prr_design", design, processes=args.workers, **kw)
     t_par = time.perf_counter() - t
-    rows.append((f"regions, {args.workers} local processes", t_par, par))
+    rows.append((f"{eng}, {args.workers} local processes", t_par, par))
     same = all(np.array_equal(a, b) for a, b in ((ser.lower, par.lower), (ser.count, par.count)))
     if args.dask:
         from dask.distributed import Client, LocalCluster
@@ -80,14 +86,14 @@ def main(argv=None):
                           dashboard_address=None) as c, Client(c) as cl:
             t = time.perf_counter()
             dk = iw.design_map("rpr2prr_design", design, client=cl, **kw)
-            rows.append((f"regions, dask LocalCluster({args.workers})",
+            rows.append((f"{eng}, dask LocalCluster({args.workers})",
                          time.perf_counter() - t, dk))
             same &= np.array_equal(ser.count, dk.count)
     if not args.no_sheets:
         t = time.perf_counter()
         sh = iw.design_map("rpr2prr_design", design, processes=1, method="sheets", **kw)
         rows.append(("sheets (old engine), serial", time.perf_counter() - t, sh))
-    print(f"design map rpr2prr_design, b in [{b0}, {b1}] x L2 in [{l0}, {l1}], rho1 = "
+    print(f"design map rpr2prr_design ({args.quantity}), b in [{b0}, {b1}] x L2 in [{l0}, {l1}], rho1 = "
           f"{args.rho1}, eps {args.eps}, grid {grid} ({math.prod(grid)} tasks), "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     for name, sec, p in rows:
