@@ -22,6 +22,7 @@ import numpy as np
 
 from .paving import (FRAME_MARGIN_HI, FRAME_MARGIN_LO, INSIDE, OUTSIDE, PENDING, UNDECIDED,
                      Paving, RunState, empty_sheets)
+from .problem import take
 from .solve import SolveState, advance, product_sheets, refresh_sheets
 
 __all__ = ["pave", "resume", "SheetsRun", "run_levels", "init_frame", "DyadicFrame"]
@@ -69,10 +70,11 @@ def solve_boxes(problem, plo, phi, states, split_rel, rounds, refresh=False):
     owner, lo, hi, klo, khi = product_sheets(states, B, [ix for _, ix in problem.blocks],
                                              problem.m)
     # unknowns eliminated from reduced blocks are filled in on the sheets
-    lo, hi, klo, khi = problem.complete_sheets(plo[:, owner], phi[:, owner], lo, hi, klo, khi)
+    lo, hi, klo, khi = problem.complete_sheets(take(plo, owner), take(phi, owner), lo, hi,
+                                               klo, khi)
     signs = {}
     if owner.size:
-        ext = problem.evaluate_extras(plo[:, owner], phi[:, owner], klo, khi)
+        ext = problem.evaluate_extras(take(plo, owner), take(phi, owner), klo, khi)
         signs = {name: _sign(elo, ehi) for name, (elo, ehi) in ext.items()}
     return ns, npd, (owner, lo, hi, klo, khi), signs
 

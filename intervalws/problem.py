@@ -18,14 +18,57 @@ from .codegen import FloatFunction, IntervalFunction
 from .solve_kernels import (NO_ROOT, UNIQUE, UNKNOWN, affine_image, affine_krawczyk,
                             affine_residual, interval_det, krawczyk, solve_small)
 
-__all__ = ["Kernels", "Problem", "System", "check_periodic", "linear_term", "mid",
+__all__ = ["Kernels", "Problem", "System", "check_periodic", "linear_term", "mid", "take",
            "PERIODIC_MARGIN"]
+
+
+def take(a, k):
+    """The columns ``k`` (indices or a bool mask) of a 2-D array, ``a[:, k]``, as a
+    C-contiguous copy. numpy's ``a[:, k]`` returns a Fortran-ordered copy, several times
+    slower to make on the (m, K) column batches of the solver (K >> m), and every kernel
+    call then copies it again into C order."""
+    k = np.asarray(k)
+    if k.dtype == np.bool_:
+        if k.shape != (a.shape[1],):
+            raise IndexError(f"mask of shape {k.shape} for {a.shape[1]} columns")
+        return np.compress(k, a, axis=1)
+    return np.take(a, k, axis=1)
 
 
 def mid(lo, hi):
     """Centres of boxes, clipped into them (a float midpoint of huge bounds may round out)."""
     c = 0.5 * lo + 0.5 * hi
     return np.clip(c, lo, hi)
+
+
+def _perron_weights(y, jlo, jhi, r, m, iters=12):
+    """Approximate Perron vectors (columns, from ``r``) of the float magnitude matrices
+    ``|I - Y Jm| + |Y| Jr`` (``Jm``, ``Jr``: midpoints and radii of ``[jlo, jhi]``, all
+    row-major (m*m, K) columns) by power iteration, floored at 1e-9: only weights for the
+    regularity test (any positive vector is valid there). Column arithmetic (m*m rows of
+    length K) instead of K small matrix products."""
+    jm = 0.5 * (jlo + jhi)
+    jr = 0.5 * (jhi - jlo)
+    ya = np.abs(y)
+    M = np.empty(jm.shape)
+    for i in range(m):
+        for j in range(m):
+            s = y[i * m] * jm[j]
+            t = ya[i * m] * jr[j]
+            for l in range(1, m):
+                s = s + y[i * m + l] * jm[l * m + j]
+                t = t + ya[i * m + l] * jr[l * m + j]
+            M[i * m + j] = np.abs((1.0 if i == j else 0.0) - s) + t
+    w = r.copy()
+    for _ in range(iters):
+        v = np.empty(w.shape)
+        for i in range(m):
+            acc = M[i * m] * w[0]
+            for j in range(1, m):
+                acc = acc + M[i * m + j] * w[j]
+            v[i] = acc + 1e-3 * w[i]
+        w = v / np.maximum(np.max(v, axis=0), 1e-300)
+    return np.maximum(w, 1e-9)
 
 
 class Kernels:
@@ -180,6 +223,9 @@ class Problem:
         self.fill = np.zeros(0) if fill is None else np.asarray(fill, dtype=float)
         mu = self.kernels.m_un
         self._ju_rows = (self.rows[:, None] * mu + self.cols[None, :]).ravel()
+        # the block is the whole system: its kernels' outputs need no row selection
+        self._all_rows = np.array_equal(self.rows, np.arange(self.kernels.m_eq))
+        self._all_ju = np.array_equal(self._ju_rows, np.arange(self.kernels.m_eq * mu))
         self._jp_rows = (self.rows[:, None] * self.dp + np.arange(self.dp)[None, :]).ravel()
         V = self.params + self.unknowns
         self.extras = {}
@@ -219,8 +265,8 @@ class Problem:
                 uhi[j] = np.where(good, np.minimum(uhi[j], rhi[k]), uhi[j])
             empty |= np.any(~(ulo <= uhi), axis=0)
             if empty.any():  # keep the boxes proved empty well formed
-                ulo[:, empty] = lo0[:, empty]
-                uhi[:, empty] = hi0[:, empty]
+                ulo[:, empty] = take(lo0, empty)
+                uhi[:, empty] = take(hi0, empty)
         return ulo, uhi, empty
 
     def _full(self, p, u):
@@ -234,10 +280,14 @@ class Problem:
 
     def G(self, plo, phi, ulo, uhi):
         lo, hi, fl = self.kernels.G(self._full(plo, ulo), self._full(phi, uhi))
+        if self._all_rows:
+            return lo, hi, fl
         return lo[self.rows], hi[self.rows], fl
 
     def JU(self, plo, phi, ulo, uhi):
         lo, hi, fl = self.kernels.JU(self._full(plo, ulo), self._full(phi, uhi))
+        if self._all_ju:
+            return lo, hi, fl
         return lo[self._ju_rows], hi[self._ju_rows], fl
 
     def JP(self, plo, phi, ulo, uhi):
@@ -274,13 +324,13 @@ class Problem:
         w = np.nonzero(found)[0]
         if w.size == 0:
             return (ok, *out)
-        Pl, Ph, Pm, c, y, z = (a[:, w] for a in motion[1:])
-        acc, clo, chi, klo, khi = self._affine_accept(Pl, Ph, Pm, c, y, z, kel[:, w],
-                                                      keh[:, w])
+        Pl, Ph, Pm, c, y, z = (take(a, w) for a in motion[1:])
+        acc, clo, chi, klo, khi = self._affine_accept(Pl, Ph, Pm, c, y, z, take(kel, w),
+                                                      take(keh, w))
         cols = idx[w[acc]]
         ok[cols] = True
-        out[0][:, cols], out[1][:, cols] = clo[:, acc], chi[:, acc]
-        out[2][:, cols], out[3][:, cols] = klo[:, acc], khi[:, acc]
+        out[0][:, cols], out[1][:, cols] = take(clo, acc), take(chi, acc)
+        out[2][:, cols], out[3][:, cols] = take(klo, acc), take(khi, acc)
         return (ok, *out)
 
     def _first_order_motion(self, plo, phi, x):
@@ -312,7 +362,7 @@ class Problem:
             return None
         y = Ym.reshape(n, m * m).T
         z = Zm.reshape(n, m * dp).T
-        return (idx, *(a[:, idx] for a in (plo, phi, pm, x)), y, z)
+        return (idx, *(take(a, idx) for a in (plo, phi, pm, x)), y, z)
 
     def _deviation_test(self, Pl, Ph, Pm, c, y, z, factors):
         """Krawczyk on ``H(p, e) = G(p, c + Z (p - pm) + e)`` over ``E = [-r, r]``, ``r`` the
@@ -334,15 +384,16 @@ class Problem:
             rest = np.nonzero(~found & flags_ok & np.all(np.isfinite(rmag), axis=0))[0]
             if rest.size == 0:
                 break
-            r = f * rmag[:, rest] + tiny[:, rest]
-            sub = [a[:, rest] for a in (Pl, Ph, Pm, c, z)]
+            r = f * take(rmag, rest) + take(tiny, rest)
+            sub = [take(a, rest) for a in (Pl, Ph, Pm, c, z)]
             wlo, whi = affine_image(*sub, -r, r)
             jlo, jhi, fl = self.JU(sub[0], sub[1], wlo, whi)
-            kl, kh, st = affine_krawczyk(rlo[:, rest], rhi[:, rest], y[:, rest], jlo, jhi, r)
+            kl, kh, st = affine_krawczyk(take(rlo, rest), take(rhi, rest), take(y, rest), jlo,
+                                         jhi, r)
             st &= fl == 0
             w = rest[st]
             found[w] = True
-            kel[:, w], keh[:, w] = kl[:, st], kh[:, st]
+            kel[:, w], keh[:, w] = take(kl, st), take(kh, st)
         return found, kel, keh
 
     def _affine_accept(self, Pl, Ph, Pm, c, y, z, kel, keh):
@@ -361,7 +412,8 @@ class Problem:
         acc = inner & reg & (fl == 0) & (rc > 0).all(axis=0)
         if self._guard is not None and acc.any():
             a = np.nonzero(acc)[0]
-            acc[a] = self._guard_test(Pl[:, a], Ph[:, a], klo[:, a], khi[:, a]) == UNIQUE
+            acc[a] = self._guard_test(take(Pl, a), take(Ph, a), take(klo, a),
+                                      take(khi, a)) == UNIQUE
         return acc, clo, chi, klo, khi
 
     def regular(self, y, jlo, jhi, r):
@@ -380,20 +432,13 @@ class Problem:
             hopeless = np.all(khi >= (1 + 1e-6) * r, axis=0)
         bad = np.nonzero(~ok & ~hopeless)[0]
         if bad.size:
-            Y = y[:, bad].T.reshape(-1, m, m)
-            Jm = (0.5 * (jlo[:, bad] + jhi[:, bad])).T.reshape(-1, m, m)
-            Jr = (0.5 * (jhi[:, bad] - jlo[:, bad])).T.reshape(-1, m, m)
+            yb, lob, hib = take(y, bad), take(jlo, bad), take(jhi, bad)
             with np.errstate(all="ignore"):
-                M = np.abs(np.eye(m) - Y @ Jm) + np.abs(Y) @ Jr
-                w = r[:, bad].T.copy()
-                for _ in range(12):
-                    w = np.einsum("kij,kj->ki", M, w) + 1e-3 * w
-                    w /= np.maximum(w.max(axis=1, keepdims=True), 1e-300)
-                w = np.maximum(w, 1e-9)
-            fine = np.all(np.isfinite(w), axis=1)
-            w = np.where(fine[:, None], w, 1.0).T
+                w = _perron_weights(yb, lob, hib, take(r, bad), m)
+            fine = np.all(np.isfinite(w), axis=0)
+            w = np.where(fine, w, 1.0)
             z2 = np.zeros(w.shape)
-            _, _, ok2 = affine_krawczyk(z2, z2, y[:, bad], jlo[:, bad], jhi[:, bad], w)
+            _, _, ok2 = affine_krawczyk(z2, z2, yb, lob, hib, w)
             ok[bad] = ok2 & fine
         return ok
 
@@ -432,7 +477,7 @@ class Problem:
         idx = np.nonzero(~excl & (gflag == 0))[0]
         status[excl] = NO_ROOT
         if idx.size:
-            pl, ph, ul, uh = plo[:, idx], phi[:, idx], tlo[:, idx], thi[:, idx]
+            pl, ph, ul, uh = take(plo, idx), take(phi, idx), take(tlo, idx), take(thi, idx)
             c = mid(ul, uh)
             flo, fhi, fflag = self.G(pl, ph, c, c)
             jlo, jhi, jflag = self.JU(pl, ph, ul, uh)
@@ -440,14 +485,15 @@ class Problem:
             st[(fflag != 0) | (jflag != 0)] = UNKNOWN
             if self._proj is not None:
                 # K holds every root of U'' (hence of U), and so does U'
-                kl = np.maximum(kl, clo[:, idx])
-                kh = np.minimum(kh, chi[:, idx])
+                kl = np.maximum(kl, take(clo, idx))
+                kh = np.minimum(kh, take(chi, idx))
                 st[(st != NO_ROOT) & np.any(~(kl <= kh), axis=0)] = NO_ROOT
             if self._guard is not None:
                 # one root in U: counted only when its guards hold for every parameter
                 u = np.nonzero(st == UNIQUE)[0]
                 if u.size:
-                    st[u] = self._guard_test(pl[:, u], ph[:, u], kl[:, u], kh[:, u])
+                    st[u] = self._guard_test(take(pl, u), take(ph, u), take(kl, u),
+                                             take(kh, u))
             status[idx] = st
             klo[:, idx] = kl
             khi[:, idx] = kh
@@ -479,9 +525,9 @@ class Problem:
             idx = np.nonzero(live)[0]
             if idx.size == 0:
                 break
-            g, ju, _ = self.point(p[:, idx], x[:, idx])
+            g, ju, _ = self.point(take(p, idx), take(x, idx))
             step, fine = solve_small(ju, g)
-            xi = x[:, idx] - np.where(fine, step, np.nan)
+            xi = take(x, idx) - np.where(fine, step, np.nan)
             x[:, idx] = xi
             small = fine & np.all(np.abs(step) <= 1e-13 * scale, axis=0)
             ok[idx] = small
@@ -489,7 +535,7 @@ class Problem:
         idx = np.nonzero(ok)[0]
         good = ok.copy()
         if idx.size:
-            _, ju, jp = self.point(p[:, idx], x[:, idx])
+            _, ju, jp = self.point(take(p, idx), take(x, idx))
             for j in range(dp):
                 sol, fine = solve_small(ju, jp[j::dp])
                 S[idx, :, j] = np.abs(sol.T)

@@ -59,8 +59,11 @@ The engine
    box provably holds no solution (OUTSIDE, count 0). Each test above is a function of
    ``(Pb, V)`` only, so a sub-box at the split width that a round left unchanged (not
    contracted, not decided) is *parked* until the rounds of that box end instead of being
-   tested again; it stays open. The float preconditioners (midpoint inverses) only steer
-   the tests: any float matrix is sound there.
+   tested again; it stays open. A box at ``eps`` (a leaf whatever it gives) is left as
+   it is once one of its sub-boxes is parked: it can then be neither regular nor empty,
+   so its other rounds would prove nothing (not with the second pass, which starts from
+   its sub-boxes). The float preconditioners (midpoint inverses) only steer the tests:
+   any float matrix is sound there.
 2. Only the boxes not proved regular are bisected, down to ``eps``. Regular boxes are
    leaves once at most ``LEAF_MAX`` eps wide (``LEAF_MAX_3D`` for 3 or more coordinates);
    wider ones are split without any test (sub-boxes of a regular box are regular), so the
@@ -131,6 +134,7 @@ from .errors import InputError
 from .paver import SheetsRun, join_leaves, leaf_sheets, solve_boxes
 from .paving import INSIDE, OUTSIDE, PENDING, UNDECIDED, Paving, empty_sheets
 from .sheets import bisect_widest, contracted, domain_scale, relative_width
+from .problem import take
 from .solve import NO_ROOT, SolveState
 from .solve_kernels import solve_small
 
@@ -145,7 +149,8 @@ POINT_SPLIT_REL = 1e-5
 REG_SPLIT, REG_SPLIT_FINAL = 0.25, 0.25
 # regular leaves are at most this many eps wide (maps of 1 or 2 coordinates, of more)
 LEAF_MAX, LEAF_MAX_3D = 2, 8
-# rounds of contraction / exclusion / bisection of the sub-boxes per level
+# rounds of contraction / exclusion / bisection of the sub-boxes per level (per box: boxes
+# wider than eps, boxes at eps)
 REG_ROUNDS, REG_ROUNDS_FINAL = 4, 6
 # the determinant's sign on a proved sub-box: contraction rounds, then bisections
 SIGN_ROUNDS, SIGN_SPLITS = 3, 3
@@ -210,9 +215,9 @@ class _Sign:
             for _ in range(SIGN_ROUNDS if level else 0):
                 st, ulo, uhi = pb.test(plo, phi, ulo, uhi)
                 k = st != NO_ROOT
-                own, plo, phi, ulo, uhi = own[k], plo[:, k], phi[:, k], ulo[:, k], uhi[:, k]
+                own, plo, phi, ulo, uhi = own[k], *(take(a, k) for a in (plo, phi, ulo, uhi))
             k = ~self._nonzero(plo, phi, ulo, uhi)
-            own, plo, phi, ulo, uhi = own[k], plo[:, k], phi[:, k], ulo[:, k], uhi[:, k]
+            own, plo, phi, ulo, uhi = own[k], *(take(a, k) for a in (plo, phi, ulo, uhi))
             if own.size == 0:
                 break
         return np.bincount(own, minlength=K) == 0
@@ -244,10 +249,10 @@ def _face_free(pb, plo, phi, vlo, vhi):
             idx = np.nonzero(touch & ok)[0]
             if idx.size == 0:
                 continue
-            slo, shi = vlo[:, idx].copy(), vhi[:, idx].copy()
+            slo, shi = take(vlo, idx).copy(), take(vhi, idx).copy()
             slo[j] = face
             shi[j] = face
-            glo, ghi, fl = pb.G(plo[:, idx], phi[:, idx], slo, shi)
+            glo, ghi, fl = pb.G(take(plo, idx), take(phi, idx), slo, shi)
             excl = (np.any((glo > 0) | (ghi < 0), axis=0) & (fl == 0)) | (fl == 2)
             ok[idx[~excl]] = False
     if pb._guard is not None:
@@ -257,7 +262,7 @@ def _face_free(pb, plo, phi, vlo, vhi):
     return ok
 
 
-def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
+def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None, give_up=None):
     """Prove parameter boxes regular for one block ``pb`` by exclusion over nested boxes.
 
     ``state.pend_*`` holds the open sub-boxes of ``D`` per parameter box (``owner``); the
@@ -265,7 +270,11 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
     may hold solutions; one marker box each, inherited by the children), so a box with no
     open sub-box and no marker provably holds no solution of this block. On return the open
     sub-boxes are those not yet proved excluded or regular. ``only`` (B,) bool: the boxes to
-    work on (default all); the others keep their state untouched."""
+    work on (default all); the others keep their state untouched. ``give_up`` (B,) bool:
+    boxes that are left as they are once one of their sub-boxes is parked (it stays open
+    whatever the other rounds prove: such a box is not regular and not empty, so the rest
+    of its rounds would prove nothing for a box that is a leaf). ``rounds``: a number, or
+    one per box ((B,) ints)."""
     B = plo.shape[1]
     m = pb.m
     scale = np.maximum(pb.domain_hi - pb.domain_lo, 1e-300)
@@ -274,24 +283,27 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
         # proved sub-boxes inherited from the parent: drop those that hold no root over
         # this (smaller) box, so that a block without solutions here is seen as such
         so = state.sh_owner
-        glo, ghi, fl = pb.G(plo[:, so], phi[:, so], state.sh_lo, state.sh_hi)
+        glo, ghi, fl = pb.G(take(plo, so), take(phi, so), state.sh_lo, state.sh_hi)
         excl = np.any((glo > 0) | (ghi < 0), axis=0) | (fl == 2)   # as Problem.test
         if pb._guard is not None:
-            excl |= pb._guard_test(plo[:, so], phi[:, so], state.sh_lo,
+            excl |= pb._guard_test(take(plo, so), take(phi, so), state.sh_lo,
                                    state.sh_hi) == NO_ROOT
         excl &= active[so]
         if excl.any():
             k = ~excl
             state.sh_owner = so[k]
-            state.sh_lo, state.sh_hi = state.sh_lo[:, k], state.sh_hi[:, k]
-            state.sh_klo, state.sh_khi = state.sh_klo[:, k], state.sh_khi[:, k]
+            state.sh_lo, state.sh_hi = take(state.sh_lo, k), take(state.sh_hi, k)
+            state.sh_klo, state.sh_khi = take(state.sh_klo, k), take(state.sh_khi, k)
     parked = []
-    for _ in range(rounds):
+    per_box = np.ndim(rounds) > 0
+    for r in range(int(np.max(rounds)) if np.size(rounds) else 0):
+        if per_box:
+            active &= rounds > r
         taken = state.take_pending(active)
         if taken is None:
             break
         ow, ulo, uhi = taken
-        pl, ph = plo[:, ow], phi[:, ow]
+        pl, ph = take(plo, ow), take(phi, ow)
         st, klo, khi = pb.test(pl, ph, ulo, uhi)
         live = st != NO_ROOT
         # every root of U lies in K (UNKNOWN: K ∩ U; UNIQUE: the Krawczyk image)
@@ -300,14 +312,13 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
         done = ~live
         li = np.nonzero(live)[0]
         if li.size:
-            jlo, jhi, jfl = pb.JU(pl[:, li], ph[:, li], vlo[:, li], vhi[:, li])
+            jlo, jhi, jfl = pb.JU(take(pl, li), take(ph, li), take(vlo, li), take(vhi, li))
             y, yok = _inv_mid(jlo, jhi, m)
-            r = 0.5 * (vhi[:, li] - vlo[:, li]) + 1e-12 * scale[:, None]
+            r = 0.5 * (take(vhi, li) - take(vlo, li)) + 1e-12 * scale[:, None]
             reg = pb.regular(y, jlo, jhi, np.ascontiguousarray(r)) & yok & (jfl == 0)
             ri = np.nonzero(reg)[0]
             if ri.size:
-                good = _face_free(pb, pl[:, li[ri]], ph[:, li[ri]], vlo[:, li[ri]],
-                                  vhi[:, li[ri]])
+                good = _face_free(pb, *(take(a, li[ri]) for a in (pl, ph, vlo, vhi)))
                 ok = li[ri[good]]
                 done[ok] = True
                 # the proved sub-boxes are kept among the state's "sheets" (inherited by
@@ -316,7 +327,7 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
                 state.sh_owner = np.concatenate([state.sh_owner, ow[ok]])
                 for name, a in (("sh_lo", vlo), ("sh_hi", vhi), ("sh_klo", vlo),
                                 ("sh_khi", vhi)):
-                    setattr(state, name, np.concatenate([getattr(state, name), a[:, ok]],
+                    setattr(state, name, np.concatenate([getattr(state, name), take(a, ok)],
                                                         axis=1))
         splittable = relative_width(pb, vlo, vhi, scale) > split_rel[ow]
         moved = contracted(ulo, uhi, vlo, vhi)
@@ -324,7 +335,9 @@ def regularity(pb, plo, phi, state, split_rel, rounds, sign=None, only=None):
         # result again on this parameter box: it is parked until the rounds end
         stall = ~done & ~splittable & ~moved
         pk = np.nonzero(stall)[0]
-        parked.append((ow[pk], vlo[:, pk], vhi[:, pk]))
+        parked.append((ow[pk], take(vlo, pk), take(vhi, pk)))
+        if give_up is not None and pk.size:
+            active[ow[pk][give_up[ow[pk]]]] = False
         active &= state.requeue(pb, B, ow, vlo, vhi, np.nonzero(~done & ~stall)[0],
                                 splittable, done | moved)
     if parked:
@@ -377,9 +390,12 @@ class RegionsRun(SheetsRun):
         for (bp, _), st in zip(pb.blocks, state):
             # the first level starts from D itself: as many rounds as the sheet engine's
             # final ones (the sub-boxes stall at the split width well before, usually)
-            rounds = 64 if self.levels == 0 else (REG_ROUNDS_FINAL if final.all()
-                                                  else REG_ROUNDS)
-            regularity(bp, plo, phi, st, split_rel, rounds, only=tested)
+            rounds = (np.full(B, 64) if self.levels == 0 else
+                      np.where(final, REG_ROUNDS_FINAL, REG_ROUNDS))
+            # a leaf at eps with a sub-box that stays open is uncounted whatever its other
+            # sub-boxes give (unless the second pass starts from them)
+            regularity(bp, plo, phi, st, split_rel, rounds, only=tested,
+                       give_up=None if self.second_pass else final)
             openb = np.bincount(st.pend_owner, minlength=B) > 0
             tube = np.bincount(st.sh_owner, minlength=B) > 0
             regular &= ~openb
@@ -403,8 +419,8 @@ class RegionsRun(SheetsRun):
             rg = np.zeros(B, bool)
             rg[li] = regular[li] & ~empty[li]
             k = np.nonzero(rg[st.sh_owner])[0]
-            dec = self.sign.decided(plo[:, st.sh_owner[k]], phi[:, st.sh_owner[k]],
-                                    st.sh_lo[:, k], st.sh_hi[:, k])
+            dec = self.sign.decided(take(plo, st.sh_owner[k]), take(phi, st.sh_owner[k]),
+                                    take(st.sh_lo, k), take(st.sh_hi, k))
             bad = np.bincount(st.sh_owner[k[~dec]], minlength=B) > 0
             rec["sign_ok"] = rg[li] & ~bad[li]
         # second pass: the sheet engine on the boxes at eps that are not regular, from
@@ -421,7 +437,7 @@ class RegionsRun(SheetsRun):
                     np.concatenate([s2.pend_lo, s2.sh_lo], axis=1),
                     np.concatenate([s2.pend_hi, s2.sh_hi], axis=1),
                     np.empty(0, np.int64), e, e.copy(), e.copy(), e.copy()))
-            c2, ns2, pr2, sh = self._sheet_counts(plo[:, b], phi[:, b],
+            c2, ns2, pr2, sh = self._sheet_counts(take(plo, b), take(phi, b),
                                                   rel[b] * self.inner_rel / 4.0, 64, sub)
             rec["count"][fo] = c2
             rec["pairs"][fo] = pr2

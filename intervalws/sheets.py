@@ -27,7 +27,7 @@ import os
 
 import numpy as np
 
-from .problem import mid
+from .problem import mid, take
 from .solve_kernels import (NO_ROOT, UNIQUE, UNKNOWN, covered_by_sheets, distinct_sheets)
 
 __all__ = ["SolveState", "add_sheets", "advance", "refresh_sheets", "product_sheets",
@@ -130,9 +130,9 @@ class SolveState:
 
         pi, po = pick(self.pend_owner)
         si, so = pick(self.sh_owner)
-        return SolveState(self.m, po, self.pend_lo[:, pi], self.pend_hi[:, pi], so,
-                          self.sh_lo[:, si], self.sh_hi[:, si], self.sh_klo[:, si],
-                          self.sh_khi[:, si])
+        return SolveState(self.m, po, take(self.pend_lo, pi), take(self.pend_hi, pi), so,
+                          take(self.sh_lo, si), take(self.sh_hi, si), take(self.sh_klo, si),
+                          take(self.sh_khi, si))
 
     def take_pending(self, active):
         """Remove the pending boxes of the ``active`` parameter boxes ((B,) bool) from the
@@ -141,9 +141,9 @@ class SolveState:
         act = active[self.pend_owner]
         if not act.any():
             return None
-        taken = self.pend_owner[act], self.pend_lo[:, act], self.pend_hi[:, act]
+        taken = self.pend_owner[act], take(self.pend_lo, act), take(self.pend_hi, act)
         self.pend_owner = self.pend_owner[~act]
-        self.pend_lo, self.pend_hi = self.pend_lo[:, ~act], self.pend_hi[:, ~act]
+        self.pend_lo, self.pend_hi = take(self.pend_lo, ~act), take(self.pend_hi, ~act)
         return taken
 
     def requeue(self, problem, nbox, owner, lo, hi, keep, splittable, changed,
@@ -161,11 +161,11 @@ class SolveState:
         changed = changed.copy()
         changed[sp] = True
         scale = np.where(problem.split_weight > 0, domain_scale(problem), np.inf)
-        slo, shi = bisect_widest(lo[:, sp], hi[:, sp], scale)
+        slo, shi = bisect_widest(take(lo, sp), take(hi, sp), scale)
         self.pend_owner = np.concatenate([owner[stay], np.tile(owner[sp], 2),
                                           self.pend_owner])
-        self.pend_lo = np.concatenate([lo[:, stay], slo, self.pend_lo], axis=1)
-        self.pend_hi = np.concatenate([hi[:, stay], shi, self.pend_hi], axis=1)
+        self.pend_lo = np.concatenate([take(lo, stay), slo, self.pend_lo], axis=1)
+        self.pend_hi = np.concatenate([take(hi, stay), shi, self.pend_hi], axis=1)
         return np.bincount(owner[changed], minlength=nbox) > 0
 
     def counts(self, nbox):
@@ -194,19 +194,19 @@ def add_sheets(state, nbox, owner, clo, chi, klo, khi, period=None):
     if period is None:
         period = np.zeros(state.m)
     order = np.argsort(owner, kind="stable")
-    owner, clo, chi, klo, khi = owner[order], clo[:, order], chi[:, order], klo[:, order], \
-        khi[:, order]
+    owner = owner[order]
+    clo, chi, klo, khi = (take(a, order) for a in (clo, chi, klo, khi))
     so, start, stop = group_ranges(state.sh_owner, nbox)
     accept = np.zeros(owner.size, dtype=np.bool_)
-    distinct_sheets(owner, clo, chi, klo, khi, start, stop, state.sh_lo[:, so],
-                    state.sh_hi[:, so], state.sh_klo[:, so], state.sh_khi[:, so], accept,
-                    period)
+    distinct_sheets(owner, clo, chi, klo, khi, start, stop,
+                    *(take(a, so) for a in (state.sh_lo, state.sh_hi, state.sh_klo,
+                                            state.sh_khi)), accept, period)
     if accept.any():
         state.sh_owner = np.concatenate([state.sh_owner, owner[accept]])
-        state.sh_lo = np.concatenate([state.sh_lo, clo[:, accept]], axis=1)
-        state.sh_hi = np.concatenate([state.sh_hi, chi[:, accept]], axis=1)
-        state.sh_klo = np.concatenate([state.sh_klo, klo[:, accept]], axis=1)
-        state.sh_khi = np.concatenate([state.sh_khi, khi[:, accept]], axis=1)
+        state.sh_lo = np.concatenate([state.sh_lo, take(clo, accept)], axis=1)
+        state.sh_hi = np.concatenate([state.sh_hi, take(chi, accept)], axis=1)
+        state.sh_klo = np.concatenate([state.sh_klo, take(klo, accept)], axis=1)
+        state.sh_khi = np.concatenate([state.sh_khi, take(khi, accept)], axis=1)
     return int(accept.sum())
 
 
@@ -230,10 +230,10 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
             break
         ow, ulo, uhi = taken
         sh_before = np.bincount(state.sh_owner, minlength=B)
-        st, klo, khi = problem.test(plo[:, ow], phi[:, ow], ulo, uhi)
+        st, klo, khi = problem.test(take(plo, ow), take(phi, ow), ulo, uhi)
         # certify: certified pending boxes become sheets (C = the box, K = Krawczyk image)
         cert = np.nonzero(st == UNIQUE)[0]
-        add_sheets(state, B, ow[cert], ulo[:, cert], uhi[:, cert], klo[:, cert], khi[:, cert],
+        add_sheets(state, B, ow[cert], *(take(a, cert) for a in (ulo, uhi, klo, khi)),
                    problem.period)
         # contract the unknown ones to K ∩ U (all their roots lie there)
         unk = st == UNKNOWN
@@ -244,7 +244,7 @@ def advance(problem, plo, phi, state, split_rel, rounds=8, max_pending=4_000_000
         # inflate: sheets around float Newton roots, for unknown boxes near the bottom
         near = np.nonzero(unk & (relw <= 4 * split_rel[ow]))[0]
         if near.size:
-            _inflate(problem, plo, phi, state, B, ow[near], ulo[:, near], uhi[:, near],
+            _inflate(problem, plo, phi, state, B, ow[near], take(ulo, near), take(uhi, near),
                      scale)
         # drop: no root; certified and accepted (now covered by their own sheet); covered
         keep = (st != NO_ROOT) & ~_covered(problem, state, B, ow, klo, khi)
@@ -262,8 +262,8 @@ def _covered(problem, state, nbox, ow, klo, khi):
     cov = np.zeros(ow.size, dtype=np.bool_)
     if state.sh_owner.size:
         so, start, stop = group_ranges(state.sh_owner, nbox)
-        covered_by_sheets(ow, klo, khi, start, stop, state.sh_lo[:, so], state.sh_hi[:, so],
-                          cov, problem.period)
+        covered_by_sheets(ow, klo, khi, start, stop, take(state.sh_lo, so),
+                          take(state.sh_hi, so), cov, problem.period)
     return cov
 
 
@@ -271,19 +271,19 @@ def _newton_roots(problem, plo, phi, owner, lo, hi, scale):
     """Float Newton roots from the centres of pending boxes (columns, of parameter boxes
     ``owner``), one per (parameter box, root): ``(index, x, spread)``, with ``spread`` the
     root's first-order motion over the parameter box."""
-    pmid = mid(plo[:, owner], phi[:, owner])
-    prad = 0.5 * (phi[:, owner] - plo[:, owner])
+    pmid = mid(take(plo, owner), take(phi, owner))
+    prad = 0.5 * (take(phi, owner) - take(plo, owner))
     x, ok, S = problem.newton(pmid, mid(lo, hi))
     good = np.nonzero(ok)[0]
     if good.size > 1:
         # neighbouring pending boxes converge to the same root: one candidate per
         # (parameter box, root) is enough (duplicates would be refused anyway)
-        q = np.round(x[:, good] / (1e-7 * scale[:, None]))
+        q = np.round(take(x, good) / (1e-7 * scale[:, None]))
         keys = np.vstack([owner[good][None, :].astype(float), q]).T
         _, first = np.unique(keys, axis=0, return_index=True)
         good = good[np.sort(first)]
-    spread = np.einsum("kij,jk->ik", S[good], prad[:, good])
-    return good, x[:, good], spread
+    spread = np.einsum("kij,jk->ik", S[good], take(prad, good))
+    return good, take(x, good), spread
 
 
 def _inflate(problem, plo, phi, state, nbox, owner, lo, hi, scale):
@@ -295,7 +295,7 @@ def _inflate(problem, plo, phi, state, nbox, owner, lo, hi, scale):
     # candidate radii: the pending box size, and multiples of the root's first-order spread
     # over the parameter box; the first certified one wins
     base = spread + 1e-10 * scale[:, None]
-    radii = (np.maximum(hi[:, good] - lo[:, good], 1.25 * base), 1.25 * base, 2.5 * base,
+    radii = (np.maximum(take(hi, good) - take(lo, good), 1.25 * base), 1.25 * base, 2.5 * base,
              5.0 * base)
     taken = np.zeros(good.size, dtype=bool)
     o = owner[good]
@@ -303,23 +303,23 @@ def _inflate(problem, plo, phi, state, nbox, owner, lo, hi, scale):
         rest = np.nonzero(~taken)[0]
         if rest.size == 0:
             break
-        clo = np.maximum(xs[:, rest] - r[:, rest], problem.domain_lo[:, None])
-        chi = np.minimum(xs[:, rest] + r[:, rest], problem.domain_hi[:, None])
-        s2, kl2, kh2 = problem.test(plo[:, o[rest]], phi[:, o[rest]], clo, chi)
+        clo = np.maximum(take(xs, rest) - take(r, rest), problem.domain_lo[:, None])
+        chi = np.minimum(take(xs, rest) + take(r, rest), problem.domain_hi[:, None])
+        s2, kl2, kh2 = problem.test(take(plo, o[rest]), take(phi, o[rest]), clo, chi)
         w = np.nonzero(s2 == UNIQUE)[0]
         if w.size:
             taken[rest[w]] = True
-            add_sheets(state, nbox, o[rest[w]], clo[:, w], chi[:, w], kl2[:, w], kh2[:, w],
+            add_sheets(state, nbox, o[rest[w]], *(take(a, w) for a in (clo, chi, kl2, kh2)),
                        problem.period)
     # parameter boxes too wide for the plain test: test the deviation from the root's
     # first-order motion instead (Problem.affine_sheets)
     rest = np.nonzero(~taken)[0]
     if rest.size and AFFINE:
-        ok2, alo, ahi, aklo, akhi = problem.affine_sheets(plo[:, o[rest]], phi[:, o[rest]],
-                                                          xs[:, rest])
+        ok2, alo, ahi, aklo, akhi = problem.affine_sheets(
+            take(plo, o[rest]), take(phi, o[rest]), take(xs, rest))
         w = np.nonzero(ok2)[0]
         if w.size:
-            add_sheets(state, nbox, o[rest[w]], alo[:, w], ahi[:, w], aklo[:, w], akhi[:, w],
+            add_sheets(state, nbox, o[rest[w]], *(take(a, w) for a in (alo, ahi, aklo, akhi)),
                        problem.period)
 
 
@@ -328,7 +328,7 @@ def refresh_sheets(problem, plo, phi, state):
     if state.sh_owner.size == 0:
         return state
     o = state.sh_owner
-    st, kl, kh = problem.test(plo[:, o], phi[:, o], state.sh_lo, state.sh_hi)
+    st, kl, kh = problem.test(take(plo, o), take(phi, o), state.sh_lo, state.sh_hi)
     good = st == UNIQUE
     state.sh_klo = np.where(good, np.maximum(kl, state.sh_klo), state.sh_klo)
     state.sh_khi = np.where(good, np.minimum(kh, state.sh_khi), state.sh_khi)
@@ -349,7 +349,7 @@ def product_sheets(states, nbox, index_maps, m):
         rep = np.repeat(np.arange(owner.size), cnt)
         offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
         pick = so[start[owner[rep]] + offs]
-        rows = np.vstack([rows[:, rep], pick[None, :]])
+        rows = np.vstack([take(rows, rep), pick[None, :]])
         owner = owner[rep]
     S = owner.size
     lo = np.empty((m, S))
@@ -358,9 +358,9 @@ def product_sheets(states, nbox, index_maps, m):
     khi = np.empty((m, S))
     for b, (st, idx) in enumerate(zip(states, index_maps)):
         r = rows[b]
-        lo[idx] = st.sh_lo[:, r]
-        hi[idx] = st.sh_hi[:, r]
-        klo[idx] = st.sh_klo[:, r]
-        khi[idx] = st.sh_khi[:, r]
+        lo[idx] = take(st.sh_lo, r)
+        hi[idx] = take(st.sh_hi, r)
+        klo[idx] = take(st.sh_klo, r)
+        khi[idx] = take(st.sh_khi, r)
     order = np.argsort(owner, kind="stable")
-    return owner[order], lo[:, order], hi[:, order], klo[:, order], khi[:, order]
+    return owner[order], take(lo, order), take(hi, order), take(klo, order), take(khi, order)

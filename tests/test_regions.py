@@ -141,3 +141,31 @@ def test_unbounded_search_domain_is_refused():
 def test_bad_input_one_clear_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
         iw.map_joint_space("3rpr", **kwargs)
+
+
+def test_a_paving_does_not_depend_on_the_chunk_size():
+    """Rounds and give-ups are decided per box (a box at eps gets REG_ROUNDS_FINAL rounds
+    in any chunk), so the 3-D paving of a box across two folds is the same in one chunk
+    and in chunks of 7 boxes."""
+    pb, (lo, hi), _, _ = dkp_problem(iw.load_model("3rpr"), None)
+    full = np.asarray(hi, float) - np.asarray(lo, float)
+    blo, bhi = np.array([14.5, 13.5, 22.0]), np.array([15.5, 16.5, 23.0])
+    maps = [R.pave_regions(pb, blo, bhi, 0.3, variables=["rho1", "rho2", "rho3"],
+                           rel_scale=full, sign_name="detA", chunk=c) for c in (20000, 7)]
+    a, b = maps
+    assert a.complete and b.complete
+    assert (a.count >= 0).any() and (a.count < 0).any()
+    for name in ("lower", "upper", "count", "status", "sign_counts"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_take_is_a_contiguous_column_selection():
+    from intervalws.problem import take
+    a = np.arange(24.0).reshape(3, 8)
+    idx = np.array([5, 0, 5, 7])
+    mask = np.arange(8) % 3 == 0
+    for k in (idx, mask, np.zeros(0, np.int64)):
+        t = take(a, k)
+        assert t.flags.c_contiguous and np.array_equal(t, a[:, k])
+    with pytest.raises(IndexError):
+        take(a, mask[:5])
