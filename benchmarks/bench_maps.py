@@ -15,7 +15,9 @@ vectorized; proves nothing):
                 (``np.roots`` cell by cell is timed too on the slice and printed: it is
                 slower, so the batched one is the baseline), then (x, y) by Cramer's rule,
                 the pose box test and the sign of det A (tests/oracles_maps.py).
-``3rpr-3d``     the whole joint box [0.5, 32]^3 at eps 31.5/64; baseline on the 64^3 grid.
+``3rpr-3d``     the whole joint box [0.5, 32]^3 at eps 31.5/64; baseline on the 64^3 grid
+                (``--cells-3d N``: eps 31.5/N on the N^3 grid, e.g. 16 or 32 for a quicker
+                comparison).
 ``orthoglide``, ``hybridglide``, ``triaglide``, ``uranesx``: ``map_workspace`` at
                 eps = widest pose range / 128; baseline: closed-form IKP counts (each leg's
                 rho_i from its quadratic, inside [0, 2L]) at the centres of the grid with
@@ -81,6 +83,7 @@ METHODS = ("regions", "sheets")
 DELTA_METHODS = ("legs",) + METHODS
 EXPENSIVE = ("3rpr-3d", "3rps-OM1", "3rps-OM2")
 ALL = ("3rpr-slice", "3rpr-3d") + DELTAS + ("3rps-OM1", "3rps-OM2")
+CELLS_3D = [64]     # cells per coordinate of the full 3rpr-3d map (--cells-3d)
 
 
 def _has_method(fn):
@@ -126,7 +129,7 @@ def spec(name, quick):
             lo, hi, k, kw = [14.0] * 3, [16.0] * 3, 4, dict(box={r: (14.0, 16.0) for r in
                                                                ("rho1", "rho2", "rho3")})
         else:
-            lo, hi, k, kw = [0.5] * 3, [32.0] * 3, 64, dict(progress=True)
+            lo, hi, k, kw = [0.5] * 3, [32.0] * 3, CELLS_3D[0], dict(progress=True)
         return dict(kind="js", model="3rpr", kw=dict(eps=(hi[0] - lo[0]) / k, **kw),
                     lo=lo, hi=hi, cells=[k] * 3,
                     baseline=lambda P: rpr3_float_counts(P)[0])
@@ -389,7 +392,10 @@ def main(argv=None):
     ap.add_argument("--save", metavar="DIR", help="save each map as DIR/NAME_ENGINE.npz")
     ap.add_argument("--baselines-only", action="store_true",
                     help="time the float baselines only (no maps, no growth)")
+    ap.add_argument("--cells-3d", type=int, default=64, metavar="N",
+                    help="3rpr-3d: eps 31.5/N on the N^3 grid (default 64)")
     a = ap.parse_args(argv)
+    CELLS_3D[0] = a.cells_3d
     names = a.only or list(ALL)
     print(f"bench_maps: {'quick' if a.quick else 'full'} settings, {os.cpu_count()} cpus, "
           f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}")
