@@ -39,8 +39,8 @@ periodic); Ehresmann's theorem for the pair makes ``(M_d, S_d)`` isotopic over a
 of regular cells (closed cells: a union of face-adjacent ones is connected), so
 ``aspects(d)`` is constant on every component of regular cells of a task.
 
-Stage B, the count at ONE design ``d0`` per component (the centre of its first cell, else of
-one or two other cells; else -1 for the component):
+Stage B, the count at ONE design ``d0`` per component (a point off the centre of its first
+cell, ``_SPOT``, else of up to ``CANDIDATES - 1`` other cells; else -1 for the component):
 
 1. An aspect ``C`` has a compact closure with ``g = 0`` on its boundary, so ``|g|`` reaches its
    maximum over ``cl(C)`` inside ``C``: a critical point of ``g|M`` (off ``S``: by stage A
@@ -60,14 +60,26 @@ one or two other cells; else -1 for the component):
    is nondegenerate, and the maximum of ``g`` over ``cl(C)`` of an aspect with ``g > 0`` is a
    local max in ``C`` (for ``g < 0`` the minimum, a local min).
 4. Separation: ``pave_set`` at ``d0`` of ``{f = 0, f_phi >= 0}`` over ``T^3`` (same kernel).
-   Its non-OUTSIDE leaves cover ``M+ = M ∩ {g > 0}``; their components ``U`` (face
-   adjacency, which joins every box around a point, plus the seam of each angle glued, with
-   closed contact: merging more is safe) each hold whole aspects. A ``U`` holding exactly one
-   local max with ``g > 0`` holds exactly one aspect (the max lies in one), a ``U`` with none
-   holds none; a ``U`` with two or more: the paving is redone with half the angle eps
-   (``REFINE`` times), else the design fails. A max whose enclosure touches two ``U`` fails
-   too. The same for ``g < 0`` and local minima. ``aspects(d0)`` = the number of ``U`` of both
-   signs holding one extremum.
+   Its non-OUTSIDE leaves cover ``M+ = M ∩ {g > 0}`` (a leaf holding a point of ``M+`` is
+   not OUTSIDE); their components ``U`` (face adjacency, which joins all the leaves around a
+   point, plus the seam of each angle glued with closed contact: merging more is safe) each
+   hold whole aspects. A local max with ``g > 0`` lies in the ``U`` whose leaves meet its
+   enclosure (several: the design fails). A ``U`` with no max holds no aspect (each aspect
+   holds one).
+5. Connection: the maxima of one ``U`` are proved in one aspect by GRAPH SEGMENTS on an
+   ``N^3`` grid of ``T^3`` (``GRID``): in direction ``k`` a column of consecutive cells on
+   which ``f_k`` has one strict sign ``s`` and ``g`` the strict sign of the side, between a
+   face where ``f`` has the strict sign ``-s`` and the next face with ``+s``; ``M`` meets
+   the column in the graph of a continuous function over its whole rectangle (connected,
+   inside ``M+``), and in nothing else. Two segments of one direction and sign in
+   neighbouring columns whose cell ranges overlap share a point (on the common face ``f``
+   is strictly monotone along ``k`` over the union of the ranges: one root); segments
+   through one cell where ``f`` has opposite strict signs at two corners share that cell's
+   point of ``M``. A max lies on every segment through a cell its enclosure meets (every
+   such cell must have one). So a ``U`` whose maxima are all in one class of joined
+   segments holds exactly one aspect. Otherwise the separation eps is halved and ``N``
+   doubled (``REFINE`` times), else the design fails. The same for ``g < 0`` and local
+   minima; ``aspects(d0)`` = the number of ``U`` of both signs holding extrema.
 """
 
 import math
