@@ -94,6 +94,16 @@ def test_cli_aspects(tmp_path):
     assert (tmp_path / "design_map.png").exists()
 
 
+def test_time_limit_and_resume():
+    box = {"b": (0.5, 0.55), "L2": (0.7, 0.75)}
+    p = design_map(MODEL, box, slice=SLICE, quantity="aspects", eps=0.05, processes=1,
+                   time_limit=1e-9)
+    assert not p.complete and p.run_status == "time_limit" and np.all(p.count == -1)
+    q = design_map(resume=p, processes=1)
+    assert q.complete and q.meta["quantity"] == "aspects" and set(q.count) == {2}
+    assert np.allclose(q.box_volumes().sum(), 0.05 * 0.05)
+
+
 @pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: serial, processes and dask")
 def test_executors_give_identical_arrays():
     pytest.importorskip("dask.distributed")
