@@ -169,3 +169,18 @@ def test_take_is_a_contiguous_column_selection():
         assert t.flags.c_contiguous and np.array_equal(t, a[:, k])
     with pytest.raises(IndexError):
         take(a, mask[:5])
+
+
+def test_inverse_of_the_midpoint_3x3_matrices():
+    """The adjugate inverse (the preconditioner of the regularity test) against numpy's;
+    singular and non-finite columns are not ok."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(50, 3, 3))
+    A[1] = [[1, 2, 3], [2, 4, 6], [0, 1, 0]]          # singular
+    A[2, 0, 0] = np.inf
+    cols = A.reshape(50, 9).T.copy()
+    y, ok = R._inv_mid(cols, cols, 3)
+    assert not ok[1] and not ok[2] and ok[3:].all()
+    Y = y.T.reshape(50, 3, 3)
+    assert np.allclose(Y[3:], np.linalg.inv(A[3:]), rtol=1e-9, atol=1e-9)
+    assert np.all(y[:, ~ok] == 0.0)
