@@ -96,11 +96,15 @@ from .model import full_circles
 __all__ = ["AspectSystem", "aspect_system", "regular_cells", "aspects_at", "aspect_leaves",
            "ANGLE_EPS"]
 
-# angle eps of the stage-A paving (T^3 x task box) and of the separation paving at d0
+# angle eps of the stage-A paving (T^3 x task box) and its design eps (cell width /
+# CELL_PAVE); measured on rpr2prr_design, rho1 = 1, b in [1.8, 2.3] x L2 in [0.9, 1.4] (cells
+# 0.03125) / b, L2 in [1, 2]: regular cells 59.8 / 82.7 % at (0.05, 2), 71.5 / 91.4 % at
+# (0.0125, 8), 77.0 / 91.8 % at (0.003, 16), each 0.5-2 s (a finer angle eps excludes sooner)
 ANGLE_EPS = 0.003
+CELL_PAVE = 16
+# angle eps of the separation paving at d0 (halved on refinement)
 SEPARATION_EPS = 0.1
-REFINE = 1               # refinements (angle eps halved, graph grid doubled)
-CELL_PAVE = 16           # stage-A pave eps of a design coordinate = cell width / this
+REFINE = 1               # refinements (separation eps halved, graph grid doubled)
 CANDIDATES = 3           # cells of a component tried for its count
 SOLVE_SPLIT = 1e-7       # split_rel of the critical-point solve
 SOLVE_ROUNDS = 400
@@ -539,7 +543,9 @@ def _positive(asys, lo, hi, k, sign):
     return _statuses(asys, lo, hi, y) == 1
 
 
-GRID = 64                # cells per angle of the first graph-cell grid (doubled on refinement)
+# cells per angle of the first graph-cell grid (doubled on refinement): at b = 0.7, L2 = 0.4
+# the two maxima of g of one aspect are joined at 64 (not at 32)
+GRID = 64
 
 
 def _grid_candidates(asys, coords, N, sign):
