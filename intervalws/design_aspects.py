@@ -194,7 +194,10 @@ class AspectSystem:
             lo, hi = float_bounds([table[str(u)]])
             lo, hi = float(lo[0]), float(hi[0])
             if math.isfinite(lo) and math.isfinite(hi):
-                self.guards.append((str(u), e, sympy.Rational(repr(lo)), sympy.Rational(repr(hi))))
+                # the exact bounds (float_bounds widened them: a guard on those would admit
+                # a configuration an ulp beyond the model's bound)
+                elo, ehi = (sympy.sympify(v) for v in table[str(u)])
+                self.guards.append((str(u), e, elo, ehi))
             elif math.isfinite(lo) or math.isfinite(hi):
                 raise NotImplementedError(f"quantity 'aspects' of {model.name}: {u} has a "
                                           f"one-sided bound")

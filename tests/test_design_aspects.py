@@ -71,6 +71,14 @@ def test_aspects_at_two_and_four():
     assert aspects_at(a, np.array([0.5, 0.3])) == 4 == aspect_count(0.5, 0.3)[0]
 
 
+def test_guards_are_the_exact_bounds():
+    # stage A (iii) proves every configuration strictly inside the model's bounds: the
+    # exact ones (outward-rounded bounds would admit a configuration an ulp beyond them)
+    m = as_model(MODEL)
+    a, _ = aspect_system(m, ["b", "L2"], SLICE)
+    assert [(lo, hi) for _, _, lo, hi in a.guards] == [m.bounds[n] for n in a.info["guards"]]
+
+
 def test_wrong_shape_is_refused():
     with pytest.raises(NotImplementedError, match="reduced DKP has 3 unknowns"):
         design_map("3rpr", {"A2x": (15, 16)}, slice={"rho1": 15}, quantity="aspects",
