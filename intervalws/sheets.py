@@ -116,13 +116,17 @@ class SolveState:
         if new_index is None:
             new_index = np.arange(boxes.size, dtype=np.int64)
         order = np.argsort(boxes, kind="stable")
-        sb = boxes[order]
+        nb = 1 + max(int(boxes.max(initial=-1)), int(self.pend_owner.max(initial=-1)),
+                     int(self.sh_owner.max(initial=-1)))
+        # per old box: how many times it is selected, and where its run starts in the
+        # sorted selection (a counting sort: no search)
+        times = np.bincount(boxes, minlength=nb)
+        first = np.cumsum(times) - times
 
         def pick(owner):
             # all (item, new owner) pairs with owner[item] == boxes[t]
-            start = np.searchsorted(sb, owner, side="left")
-            stop = np.searchsorted(sb, owner, side="right")
-            cnt = stop - start
+            start = first[owner]
+            cnt = times[owner]
             items = np.repeat(np.arange(owner.size), cnt)
             offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
             pos = np.repeat(start, cnt) + offs

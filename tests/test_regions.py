@@ -184,3 +184,25 @@ def test_inverse_of_the_midpoint_3x3_matrices():
     Y = y.T.reshape(50, 3, 3)
     assert np.allclose(Y[3:], np.linalg.inv(A[3:]), rtol=1e-9, atol=1e-9)
     assert np.all(y[:, ~ok] == 0.0)
+
+
+def test_state_select_matches_a_loop():
+    """SolveState.select (a counting sort) against the plain definition: for each selected
+    box t, in order, the items of boxes[t] in their order, renumbered new_index[t]."""
+    rng = np.random.default_rng(5)
+    B, N = 30, 200
+    own = rng.integers(0, B, N)
+    lo = rng.normal(size=(2, N))
+    st = SolveState(2, own, lo, lo + 1, own[::3].copy(), lo[:, ::3], lo[:, ::3] + 1,
+                    lo[:, ::3], lo[:, ::3] + 1)
+    si = np.sort(rng.choice(B, 12, replace=False))
+    for boxes, new in ((np.repeat(si, 2), np.arange(24)), (rng.permutation(B)[:9], None)):
+        s = st.select(boxes, new)
+        nidx = np.arange(boxes.size) if new is None else new
+        for owner, arr, got_o, got in ((st.pend_owner, st.pend_lo, s.pend_owner, s.pend_lo),
+                                       (st.sh_owner, st.sh_lo, s.sh_owner, s.sh_lo)):
+            exp = [(nidx[t], i) for t in np.argsort(boxes, kind="stable")
+                   for i in np.nonzero(owner == boxes[t])[0]]
+            exp.sort(key=lambda e: e[1])          # items keep their original order
+            assert np.array_equal(got_o, [o for o, _ in exp])
+            assert np.array_equal(got, arr[:, [i for _, i in exp]])
