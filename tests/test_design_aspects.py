@@ -9,7 +9,7 @@ import pytest
 from intervalws.design import design_map
 from intervalws.design_aspects import aspect_system, aspects_at
 from intervalws.model import as_model
-from oracle_aspects import aspect_count
+from oracle_aspects import aspect_count, branch_count
 
 MODEL = "rpr2prr_design"
 SLICE = {"rho1": 1}
@@ -140,4 +140,27 @@ def test_full_map_against_the_oracle():
     # b = 2, L2 = 1.1: 4 at N = 96, 2 at N = 160 and 224); a disagreement is re-checked finer
     bad = [(b, L2, k) for (b, L2), k in zip(d, c) if aspect_count(b, L2, 1.0, N=96)[0] != k
            and aspect_count(b, L2, 1.0, N=224)[0] != k]
+    assert not bad
+
+
+def test_the_two_oracles_agree():
+    # the voxel oracle (T^3) and the 2-D branch oracle ((phi, th) with four graphs) at
+    # designs of 2, 4 and 8 aspects
+    for b, L2, k in ((0.7, 0.4, 2), (0.5, 0.3, 4), (0.3, 2.5, 8)):
+        assert branch_count(b, L2, 1.0, n=400)[0] == aspect_count(b, L2, 1.0, N=64)[0] == k
+
+
+@pytest.mark.skipif(not SLOW, reason="INTERVALWS_SLOW=1: other slices, the 2-D oracle")
+@pytest.mark.parametrize("rho1, box", [("3/10", {"b": (0.78, 0.88), "L2": (0.94, 1.04)}),
+                                       ("2", {"b": (0.4, 0.5), "L2": (0.78, 0.88)}),
+                                       ("14/5", {"b": (1.97, 2.07), "L2": (2.36, 2.46)})])
+def test_other_slices_against_the_branch_oracle(rho1, box):
+    import sympy
+    p = design_map(MODEL, box, slice={"rho1": rho1}, quantity="aspects", eps=0.05,
+                   processes=1)
+    assert p.complete and np.any(p.count >= 0)
+    d, c = _random_inside(p, 20, np.random.default_rng(3))
+    r = float(sympy.Rational(rho1))
+    bad = [(b, L2, k) for (b, L2), k in zip(d, c) if branch_count(b, L2, r)[0] != k and
+           branch_count(b, L2, r, n=2000)[0] != k]
     assert not bad
