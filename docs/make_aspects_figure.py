@@ -45,7 +45,7 @@ def draw(path):
                                                                           "aspects"))
         leg.set_title("certified number of aspects")
     b = np.linspace(0.2, 2.5, 400)
-    for y, lab in ((np.full_like(b, 2.0), "L2 = 2 (1 + rho1)"), (b + 1, "L2 = b + 1"),
+    for y, lab in ((np.full_like(b, 2.0), "L2 = 1 + rho1 = 2"), (b + 1, "L2 = b + 1"),
                    (np.abs(1 - b), "L2 = |1 - b|")):
         ax.plot(b, y, "k--", lw=0.8)
         k = 40 if lab != "L2 = |1 - b|" else 360
