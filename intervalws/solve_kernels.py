@@ -553,9 +553,11 @@ def _rows(alo, ahi, blo, bhi, period):
     arrs = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64)
                                  for a in (alo, ahi, blo, bhi)))
     one = arrs[0].ndim == 1
-    arrs = [np.ascontiguousarray(np.atleast_2d(a)) for a in arrs]
+    # copies, not views: numba types a broadcast view as a writeable array, which numpy
+    # warns about (FutureWarning) for a single box
+    arrs = [np.array(np.atleast_2d(a), order="C") for a in arrs]
     m = arrs[0].shape[1]
-    period = np.ascontiguousarray(np.broadcast_to(np.asarray(period, dtype=np.float64), (m,)))
+    period = np.array(np.broadcast_to(np.asarray(period, dtype=np.float64), (m,)), order="C")
     return arrs, period, one
 
 

@@ -330,3 +330,18 @@ def test_the_old_one_turn_tests_give_the_same_answers(k):
             b = np.clip(b, -D, D)
         assert disjoint_mod(a[:1], a[1:], b[:1], b[1:], [t]) == old_apart(*a, *b)
         assert inside_mod(a[:1], a[1:], b[:1], b[1:], [t]) == old_within(*a, *b)
+
+
+def test_single_box_gives_no_numpy_warning():
+    """One box against many, or one against one: the wrappers hand numba copies, not
+    broadcast views (numpy warns, FutureWarning, when numba types a broadcast view)."""
+    import warnings
+    from intervalws.solve_kernels import disjoint_mod, inside_mod
+    two_pi = 2 * np.pi
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        d = disjoint_mod(np.array([0.0, 0.0]), np.array([1.0, 1.0]),
+                         np.array([[2.0, 2.0]]), np.array([[3.0, 3.0]]), np.array([0.0, two_pi]))
+        i = inside_mod([0.0, 0.0], [1.0, 1.0], [-1.0, -1.0], [2.0, 2.0], 0.0)
+    assert d.tolist() == [True]
+    assert bool(i)
