@@ -772,7 +772,8 @@ def aspect_leaves(asys, lo, hi, eps):
         cells = np.nonzero(labels == c)[0]
         pick = cells[np.unique(np.linspace(0, len(cells) - 1, CANDIDATES).astype(int))]
         for k in pick:
-            d0 = lower[k] + spot * (upper[k] - lower[k])
+            # clamped: the float formula could round an ulp out of the (closed) cell
+            d0 = np.clip(lower[k] + spot * (upper[k] - lower[k]), lower[k], upper[k])
             n = aspects_at(asys, d0)
             if n >= 0:
                 count[cells] = n
