@@ -446,16 +446,9 @@ def test_dkp_max_refused_without_bezout_form():
         design_map(m, {"L": (1, 2)}, quantity="dkp_max", processes=1)
 
 
-def test_cli_design_dkp_max(tmp_path):
-    import io
-    import json
-    from intervalws.cli import main
-    buf = io.StringIO()
-    rc = main(["design", MODEL, "--param", "b=2.0:2.05", "--param", "L2=1.5:1.55", "--slice",
-               "rho1=1", "--quantity", "dkp_max", "--processes", "1", "--out", str(tmp_path)],
-              out=buf)
-    assert rc == 0 and "certified" in buf.getvalue()
-    s = json.loads((tmp_path / "summary.json").read_text())
+def test_cli_design_dkp_max(tmp_path, design_cli):
+    rc, text, s = design_cli(MODEL, "2.0:2.05", "1.5:1.55", "dkp_max")
+    assert rc == 0 and "certified" in text
     assert s["quantity"] == "dkp_max" and s["bezout_bound"] == 4
     assert sum(s["area_by_lower_bound"].values()) <= s["area"] + 1e-12
     assert (tmp_path / "design_map.png").stat().st_size > 1000

@@ -87,16 +87,9 @@ def test_wrong_shape_is_refused():
         design_map(MODEL, {"b": (1, 2)}, slice={}, quantity="aspects", processes=1)
 
 
-def test_cli_aspects(tmp_path):
-    import io
-    import json
-    from intervalws.cli import main
-    buf = io.StringIO()
-    rc = main(["design", MODEL, "--param", "b=0.5:0.55", "--param", "L2=0.7:0.75", "--slice",
-               "rho1=1", "--quantity", "aspects", "--processes", "1", "--out", str(tmp_path)],
-              out=buf)
-    assert rc == 0 and "certified" in buf.getvalue()
-    s = json.loads((tmp_path / "summary.json").read_text())
+def test_cli_aspects(tmp_path, design_cli):
+    rc, text, s = design_cli(MODEL, "0.5:0.55", "0.7:0.75", "aspects")
+    assert rc == 0 and "certified" in text
     assert s["quantity"] == "aspects" and s["method"] == "aspects"
     assert s["area_by_count"] == {"2": pytest.approx(0.05 * 0.05)}
     assert (tmp_path / "design_map.png").exists()
