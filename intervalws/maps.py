@@ -271,7 +271,7 @@ def map_joint_space(model, eps=0.05, *, signs=False, slice=None, box=None, max_b
                 progress, method)
 
 
-METHODS = ("regions", "sheets", "legs")
+METHODS = ("regions", "sheets", "legs", "regions-search")
 
 
 def _map(kind, model, eps, signs, slice_, box, max_boxes, time_limit, progress,
@@ -315,13 +315,14 @@ def _map_run(kind, model, eps, signs, slice_, box, max_boxes, time_limit, progre
                          periodic=[p for p in free if p in model.periodic],
                          max_boxes=max_boxes, time_limit=time_limit, progress=progress,
                          meta=meta)
-    if method == "regions" and not signs:
+    if method in ("regions", "regions-search") and not signs:
         from .regions import pave_regions
         return pave_regions(pb, lo, hi, eps_vec, fixed=fixed, rel_scale=full,
                             periodic=[p for p in free if p in model.periodic],
                             max_boxes=max_boxes, time_limit=time_limit, progress=progress,
                             meta=meta, sign_name="detB" if kind == "workspace" else "detA",
-                            domain_what=search)
+                            domain_what=search,
+                            sigma="search" if method == "regions-search" else "auto")
     # per-sheet signs need a sheet per solution over every box: the sheet engine
     meta["method"] = "sheets"
     return pave(pb, lo, hi, eps_vec, decide=_decide(signs), fixed=fixed, rel_scale=full,

@@ -64,6 +64,17 @@ The engine
    so its other rounds would prove nothing (not with the second pass, which starts from
    its sub-boxes). The float preconditioners (midpoint inverses) only steer the tests:
    any float matrix is sound there.
+   When the system *separates* (every equation is ``a_i(p) + b_i(U)`` with one parameter
+   each, as the 3-RPR's ``rho_i^2 = |leg_i(pose)|^2``; :mod:`intervalws.images`), Sigma is
+   the image of the singular set of ``D`` and of its faces, which does not depend on the
+   parameters: it is enclosed once, as marked fine cells of the paving, and a box none of
+   whose fine cells is marked is regular at once, with no search of ``D`` per box
+   (``sigma="images"``, the default ``"auto"`` where it applies; ``"search"`` forces the
+   nested boxes above, and ``method="regions-search"`` in the map functions). The sign
+   pairs then hold on every regular box (the signed determinant's zeros are marked too).
+   Regular leaves are then at most ``LEAF_MAX`` eps wide in any dimension (splitting costs
+   no test). Measured on the 3-D 3-RPR map at eps 31.5/64: 6.0 s CPU instead of 349 s,
+   10.28 % uncounted instead of 10.32 %.
 2. Only the boxes not proved regular are bisected, down to ``eps``. Regular boxes are
    leaves once at most ``LEAF_MAX`` eps wide (``LEAF_MAX_3D`` for 3 or more coordinates);
    wider ones are split without any test (sub-boxes of a regular box are regular), so the
@@ -131,6 +142,7 @@ import time
 import numpy as np
 
 from .errors import InputError
+from .images import NotApplicable, SigmaImages
 from .paver import SheetsRun, join_leaves, leaf_sheets, solve_boxes
 from .paving import INSIDE, OUTSIDE, PENDING, UNDECIDED, Paving, empty_sheets
 from .sheets import bisect_widest, contracted, domain_scale, relative_width
@@ -154,6 +166,8 @@ LEAF_MAX, LEAF_MAX_3D = 2, 8
 REG_ROUNDS, REG_ROUNDS_FINAL = 4, 6
 # the determinant's sign on a proved sub-box: contraction rounds, then bisections
 SIGN_ROUNDS, SIGN_SPLITS = 3, 3
+# how Sigma is kept away from regular boxes (RegionsRun's ``sigma``)
+SIGMA = ("auto", "images", "search")
 
 
 def check_domain(names, lo, hi, period, what):
@@ -385,17 +399,133 @@ class RegionsRun(SheetsRun):
     """A paving run of the regions engine (frontier, leaves, resumable)."""
 
     ENGINE = "regions"
-    EXTRA = ("sign_name", "second_pass")
-    COUNTERS = SheetsRun.COUNTERS + ("n_second",)
+    EXTRA = ("sign_name", "second_pass", "sigma")
+    COUNTERS = SheetsRun.COUNTERS + ("n_second", "sigma_used", "sigma_info")
 
-    def __init__(self, *args, sign_name=None, second_pass=False, **kw):
+    def __init__(self, *args, sign_name=None, second_pass=False, sigma="auto", **kw):
         super().__init__(*args, **kw)
+        if sigma not in SIGMA:
+            raise InputError(f"sigma must be one of {list(SIGMA)}, got {sigma!r}")
         self.sign = _Sign(self.problem, sign_name) if sign_name else None
         self.sign_name = sign_name
         self.second_pass = second_pass
         self.n_second = 0
+        # how Sigma is kept away: "images" (the image of the singular set, intervalws.images)
+        # or "search" (nested boxes of D per parameter box); decided at the first step
+        self.sigma = sigma
+        self.sigma_used = None
+        self.sigma_info = {}
+        self._images = None
+
+    # -- Sigma by images ------------------------------------------------------------------
+    def _fine_depth(self):
+        """Per paved axis, the depth at which a cell is at most eps wide (the leaves)."""
+        fw = self.frame_hi - self.frame_lo
+        L = np.zeros(fw.size, np.int64)
+        while np.any(fw * np.ldexp(1.0, -L) > self.eps):
+            L += fw * np.ldexp(1.0, -L) > self.eps
+        return L
+
+    def _fine_cells(self):
+        """The fine cells of every paved axis, with the bounds the paving's boxes have
+        (``DyadicFrame.bounds``, the same float operations)."""
+        L = self._fine_depth()
+        cells = []
+        for a in range(L.size):
+            j = np.arange(1 << int(L[a]), dtype=np.int64)
+            depth = np.zeros((j.size, L.size), np.int64)
+            index = np.zeros((j.size, L.size), np.int64)
+            depth[:, a] = L[a]
+            index[:, a] = j
+            lo, hi = self.bounds(depth, index)
+            cells.append((lo[:, a].copy(), hi[:, a].copy()))
+        return cells
+
+    def _setup_sigma(self, mark=None):
+        """Decide how Sigma is handled (and build the marks of the images)."""
+        t0 = time.perf_counter()
+        if self.sigma == "search" or self.second_pass:
+            why = "asked (sigma='search')" if self.sigma == "search" else \
+                "the second pass starts from the search's sub-boxes of D"
+            self.sigma_used, self.sigma_info = "search", dict(reason=why)
+            return
+        sign = self.sign_name if self.sign is not None and self.sign.active else None
+        try:
+            fixed = {int(k): (float(a), float(b)) for k, a, b in
+                     zip(self.fixed_idx, self.fixed_lo, self.fixed_hi)}
+            im = SigmaImages(self.problem, self.free_idx, fixed, self._fine_cells(), sign)
+            if mark is None:
+                im.build()
+            else:
+                im.mark = mark
+        except NotApplicable as e:
+            if self.sigma == "images":
+                raise InputError(f"sigma='images' does not apply to this system: {e}")
+            self.sigma_used, self.sigma_info = "search", dict(reason=str(e))
+            return
+        self._images = im.table()
+        self.sigma_used = "images"
+        if mark is None:
+            self.sigma_info = dict(search_boxes=int(im.boxes), final_boxes=int(im.final),
+                                   marked_cells=int(im.mark.sum()),
+                                   cells=int(im.mark.size),
+                                   seconds=time.perf_counter() - t0)
+
+    def _cell_ranges(self, depth, index):
+        """The fine-cell index ranges (first, stop) of boxes (depth, index): a box deeper
+        than the fine level lies in one fine cell."""
+        L = self._fine_depth()[None, :]
+        sh = L - depth
+        first = np.where(sh >= 0, index << np.maximum(sh, 0), index >> np.maximum(-sh, 0))
+        stop = np.where(sh >= 0, (index + 1) << np.maximum(sh, 0), first + 1)
+        n = np.asarray(self._images.shape)[None, :]
+        return np.clip(first, 0, n), np.clip(stop, 0, n)
+
+    def _step_images(self, depth, index, state):
+        """A chunk of the paving when Sigma is enclosed by images: a box none of whose fine
+        cells is marked is regular (no search of D); the others are bisected to eps."""
+        lo, hi = self.bounds(depth, index)
+        B = lo.shape[0]
+        final = np.all(hi - lo <= self.eps, axis=1)
+        regular = self._images.marked(*self._cell_ranges(depth, index)) == 0
+        # splitting costs no test here: regular leaves at most LEAF_MAX eps wide in any
+        # dimension (they resolve the map evenly for figures and sampling)
+        small = np.all(hi - lo <= LEAF_MAX * self.eps, axis=1)
+        leaf = final | (regular & small)
+        li = np.nonzero(leaf)[0]
+        n = li.size
+        sign_ok = regular[li] if self.sign is not None and self.sign.active \
+            else np.zeros(n, bool)
+        self.leaves.append(dict(depth=depth[li], index=index[li], lower=lo[li], upper=hi[li],
+                                regular=regular[li], empty=np.zeros(n, bool),
+                                count=np.full(n, -1, np.int32),
+                                pairs=np.full((n, 2), -1, np.int32),
+                                found=np.zeros(n, bool), sign_ok=sign_ok))
+        si = np.nonzero(~leaf)[0]
+        if si.size == 0:
+            return (np.zeros((0, depth.shape[1]), np.int64),) * 2 + (None,)
+        # no search of D: the children carry no sub-boxes
+        empty = [st.select(np.zeros(0, np.int64)) for st in state]
+        return self._children(depth, index, hi - lo, si, empty)
+
+    def snapshot(self):
+        rs = super().snapshot()
+        if self._images is not None:
+            rs.arrays["sigma_mark"] = self._images.mark
+        return rs
+
+    @classmethod
+    def restore(cls, rs, problem):
+        run = super().restore(rs, problem)
+        if run.sigma_used == "images":
+            run._setup_sigma(mark=rs.arrays["sigma_mark"])
+        return run
 
     def step_chunk(self, depth, index, state):
+        if self.sigma_used is None:
+            self._setup_sigma()
+        if self.sigma_used == "images":
+            return self._step_images(depth, index, state)
         pb = self.problem
         lo, hi = self.bounds(depth, index)
         B = lo.shape[0]
@@ -603,6 +733,7 @@ class RegionsRun(SheetsRun):
                       sign_counts_of=self.sign_name if self.sign and self.sign.active
                       else None,
                       regions=dict(regular_leaves=int(regular.sum()),
+                                   sigma=dict(method=self.sigma_used, **self.sigma_info),
                                    point_counts=self._npoint,
                                    point_failures=self._nfail,
                                    second_pass_boxes=self.n_second,
@@ -613,7 +744,7 @@ class RegionsRun(SheetsRun):
 def pave_regions(system, box_lo, box_hi, eps, variables=None, periodic=(), max_boxes=None,
                  time_limit=None, progress=False, inner_rel=2.0, chunk=20000, meta=None,
                  fixed=None, rel_scale=None, sign_name=None, second_pass=False,
-                 domain_names=None, domain_what="search domain"):
+                 domain_names=None, domain_what="search domain", sigma="auto"):
     """Pave the box of the system's parameters by the regions engine (see the module
     docstring); same arguments as :func:`intervalws.paver.pave`."""
     box_lo = np.asarray(box_lo, float)
@@ -624,5 +755,5 @@ def pave_regions(system, box_lo, box_hi, eps, variables=None, periodic=(), max_b
     variables = variables or [str(p) for i, p in enumerate(system.params) if i not in fixed]
     run = RegionsRun(system, box_lo, box_hi, eps, ("count",), inner_rel, chunk, periodic,
                       variables, meta or {}, fixed=fixed, rel_scale=rel_scale,
-                      sign_name=sign_name, second_pass=second_pass)
+                      sign_name=sign_name, second_pass=second_pass, sigma=sigma)
     return run.run(max_boxes=max_boxes, time_limit=time_limit, progress=progress)

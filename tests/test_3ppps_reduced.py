@@ -108,7 +108,9 @@ def test_regions_match_the_oracle(js, regions):
     big = [r for r in regions if r.volume > 1e-4]
     checked = 0
     for r in big:
-        for b in rng.choice(r.boxes, size=min(20, r.boxes.size), replace=False):
+        # 20 random points per region (a region of few boxes gets several points per box:
+        # the images engine's regular leaves are coarser than the search's)
+        for b in rng.choice(r.boxes, size=20, replace=r.boxes.size < 20):
             p = rng.uniform(js.lower[b], js.upper[b])
             sols, _ = dkp(*p, starts=300)
             pos = sum(1 for s in sols if s["detA"] > 0)
@@ -126,8 +128,12 @@ def test_theta_faces_stay_uncounted(js, model):
     cut a 3-D region)."""
     t = np.linspace(-1, 1, 801)
     pts = np.concatenate([np.stack([t, -t, 0 * t], 1), np.stack([t, t, 0 * t], 1)])
-    near = iw.map_joint_space(model, eps=EPS, box={"X3": (0.3, 0.5), "Y1": (0.3, 0.5),
-                                                   "Z2": (-0.1, 0.1)})
+    box = {"X3": (0.3, 0.5), "Y1": (0.3, 0.5), "Z2": (-0.1, 0.1)}
+    # the nested-box search (method="regions-search") certifies one count in this box; the
+    # images (the default here) also certify the 8-solution corner at (0.3, 0.3, +-0.1)
+    # that the search leaves uncounted: test_theta_faces_by_images checks those against
+    # the oracle
+    near = iw.map_joint_space(model, eps=EPS, box=box, method="regions-search")
     for paving in (js, near):
         idx = paving.locate(pts)
         idx = idx[idx >= 0]
@@ -138,6 +144,27 @@ def test_theta_faces_stay_uncounted(js, model):
     c = 0.5 * near.lower[ok] + 0.5 * near.upper[ok]
     for p in c[np.random.default_rng(1).choice(len(c), 10, replace=False)]:
         assert len(dkp(*p)[0]) == near.count[ok][0]
+
+
+def test_theta_faces_by_images(model):
+    """The same box by the default engine (Sigma by images): the theta faces are uncounted,
+    and every certified count equals the oracle's at random points (6 around the segment,
+    8 in a corner the nested-box search leaves uncounted)."""
+    t = np.linspace(-1, 1, 801)
+    pts = np.stack([t, t, 0 * t], 1)
+    near = iw.map_joint_space(model, eps=EPS, box={"X3": (0.3, 0.5), "Y1": (0.3, 0.5),
+                                                   "Z2": (-0.1, 0.1)})
+    assert near.meta["regions"]["sigma"]["method"] == "images"
+    idx = near.locate(pts)
+    assert (idx >= 0).any() and np.all(near.count[idx[idx >= 0]] < 0)
+    ok = np.nonzero(near.count >= 0)[0]
+    rng = np.random.default_rng(3)
+    seen = set()
+    for b in rng.choice(ok, 20, replace=False):
+        p = rng.uniform(near.lower[b], near.upper[b])
+        assert len(dkp(*p, starts=300)[0]) == near.count[b], (p, near.count[b])
+        seen.add(int(near.count[b]))
+    assert 6 in seen
 
 
 # closed joint triangles P -> A -> B -> P found by the oracle (numpy Newton from the

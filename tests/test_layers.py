@@ -20,7 +20,7 @@ LAYERS = {
     2: ("codegen", "build", "printer"),                           # sympy -> numba kernels
     3: ("solve", "problem", "sheets", "solve_kernels"),           # Problem/System, Krawczyk
     4: ("graph", "connectivity", "boxes"),                        # box sets, adjacency
-    5: ("regions", "paving", "setinv", "paver"),                           # pavers
+    5: ("regions", "images", "paving", "setinv", "paver"),                           # pavers
     6: ("maps", "legs"),                                          # map front end
     7: ("design", "design_dkp", "design_aspects", "accuracy", "cusps", "characteristic",
         "assembly", "aspects",
