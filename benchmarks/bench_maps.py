@@ -1,7 +1,10 @@
 """Certified solution-count maps against the float sampling a user would write instead
 (issue 12), in one run.
 
-For each map: the regions engine (``method="regions"``), the per-box engine
+For each map: the regions engine (``method="regions"``: Sigma by images where the system
+separates, as the 3-RPR's, else the nested-box search), the regions engine with its
+nested-box search forced (``method="regions-search"``, the engine before the images), the
+per-box engine
 (``method="sheets"``), on the Delta-like maps also the legs engine (``method="legs"``, their
 default: the count is the product of per-leg closed-form root counts, proved per box,
 intervalws/legs.py), and a float sampling baseline on the same grid (numpy only,
@@ -44,15 +47,15 @@ in certified boxes (the baseline's own errors: near-double roots, tolerance choi
 Then the cost growth as eps halves, log2(t(eps/2) / t(eps)), per map for its default engine
 (legs on the Delta-like maps, regions elsewhere; also regions on the Orthoglide): about d - 1
 when the work follows the boundary, d when it follows the volume. The eps/2 runs of the
-expensive maps (3rpr-3d, 3rps-*) are skipped unless ``--growth-expensive``.
+expensive maps (3rps-*) are skipped unless ``--growth-expensive``.
 
 Numba compilation is excluded (one warm-up map per model and engine). Until the regions
 engine is committed, ``method="regions"`` (or an ``iw`` without ``method=``) runs the per-box
 engine; the script says so.
 
 Run: ``nice python benchmarks/bench_maps.py [--quick] [--only NAME ...] [--skip-sheets]``
-(``--skip-sheets`` skips the per-box engine on the expensive maps, 3rpr-3d and 3rps-*, and
-prints "skipped"; ``--engines legs regions`` runs only those engines; ``--no-growth`` skips
+(``--skip-sheets`` skips the per-box engine and the forced nested-box search on the
+expensive maps, 3rpr-3d and 3rps-*, and prints "skipped"; ``--engines legs regions`` runs only those engines; ``--no-growth`` skips
 the eps/2 runs, ``--growth-expensive`` adds them for the expensive maps; ``--time-limit S``
 stops each map after S seconds (an incomplete map is printed as such: its pending boxes
 count as uncounted); ``--save DIR`` saves each map as DIR/NAME_ENGINE.npz;
@@ -79,9 +82,13 @@ from oracles_maps import (DELTA_POSE_BOX, cell_centres, delta_ikp_count_float,  
 
 CAD_S = {"orthoglide": 37.8, "hybridglide": 5698.6, "triaglide": 10.6, "uranesx": 22.6}
 DELTAS = ("orthoglide", "hybridglide", "triaglide", "uranesx")
-METHODS = ("regions", "sheets")
-DELTA_METHODS = ("legs",) + METHODS
+METHODS = ("regions", "regions-search", "sheets")
+DELTA_METHODS = ("legs", "regions", "sheets")
+ENGINES = ("legs",) + METHODS
 EXPENSIVE = ("3rpr-3d", "3rps-OM1", "3rps-OM2")
+# maps whose eps/2 run is skipped unless --growth-expensive (the 3-D 3-RPR map by images
+# takes seconds: its growth is measured by default)
+GROWTH_EXPENSIVE = ("3rps-OM1", "3rps-OM2")
 ALL = ("3rpr-slice", "3rpr-3d") + DELTAS + ("3rps-OM1", "3rps-OM2")
 CELLS_3D = [64]     # cells per coordinate of the full 3rpr-3d map (--cells-3d)
 
@@ -314,10 +321,11 @@ def bench_one(name, quick, skip_sheets, baselines_only=False, engines=None, time
     print(f"\n{name}: eps {eps:.6g}, grid {' x '.join(map(str, s['cells']))} = {ncell:,} cells",
           flush=True)
     sheets_skipped = skip_sheets and name in EXPENSIVE
+    skipped = ("sheets", "regions-search") if sheets_skipped else ()
     methods = [m for m in (DELTA_METHODS if name in DELTAS else METHODS)
                if engines is None or m in engines]
     if not baselines_only:
-        warm_up(name, [m for m in methods if not (m == "sheets" and sheets_skipped)])
+        warm_up(name, [m for m in methods if m not in skipped])
     centres = cell_centres(s["lo"], s["hi"], s["cells"])
     s["baseline"](centres[:4])          # one-time set-up (the 3-RPR coefficient basis)
     counts, bw, bc = timed(s["baseline"], centres)
@@ -329,8 +337,8 @@ def bench_one(name, quick, skip_sheets, baselines_only=False, engines=None, time
             np.column_stack([np.full(len(P), 14.98), P]), roots="loop"), centres)
         line("  np.roots per cell", lw, lc, "", "", f"({lc / bc:.1f}x the batched eigvals)")
     for meth in () if baselines_only else methods:
-        if meth == "sheets" and sheets_skipped:
-            print(f"  {'sheets':<22} skipped (--skip-sheets)", flush=True)
+        if meth in skipped:
+            print(f"  {meth:<22} skipped (--skip-sheets)", flush=True)
             continue
         p, w, c = timed(run_map, s["kind"], m, meth, time_limit=time_limit, **s["kw"])
         out[meth] = (w, c, p)
@@ -382,7 +390,7 @@ def main(argv=None):
                     help=f"run only these maps ({', '.join(ALL)})")
     ap.add_argument("--skip-sheets", action="store_true",
                     help="skip the per-box engine on the expensive maps (3rpr-3d, 3rps-*)")
-    ap.add_argument("--engines", nargs="+", choices=DELTA_METHODS,
+    ap.add_argument("--engines", nargs="+", choices=ENGINES,
                     help="run only these engines (default: all)")
     ap.add_argument("--no-growth", action="store_true", help="skip the eps/2 runs")
     ap.add_argument("--growth-expensive", action="store_true",
@@ -417,7 +425,7 @@ def main(argv=None):
                 done = results[name][1].get(meth)
                 if done is None:
                     continue
-                if name in EXPENSIVE and not a.growth_expensive:
+                if name in GROWTH_EXPENSIVE and not a.growth_expensive:
                     print(f"  {name + ' ' + meth:<20} skipped (expensive: --growth-expensive)",
                           flush=True)
                 elif not done[2].complete:
