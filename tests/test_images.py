@@ -210,3 +210,26 @@ def test_regions_search_is_reachable_from_the_map_functions():
     assert p.meta["regions"]["sigma"]["method"] == "search"
     assert q.meta["regions"]["sigma"]["method"] == "images"
     assert p.meta["method"] == q.meta["method"] == "regions"
+
+
+def test_whole_slice_at_eps_quarter_certifies_every_count():
+    """Issue 12: the whole slice rho1 = 14.98 at eps 0.25 by the default engine certifies
+    the counts 0, 2, 4 and 6 (n and (n+, n-)), leaves at most 5 % uncounted, and agrees with
+    the FLINT degree-6 oracle (n+ and n- apart) at 300 random points of certified boxes."""
+    from oracles import rpr3_dkp
+    p = iw.map_joint_space("3rpr", eps=0.25, slice={"rho1": 14.98})
+    assert p.meta["regions"]["sigma"]["method"] == "images"
+    assert {0, 2, 4, 6} <= set(p.counts())
+    vol = p.box_volumes()
+    assert vol[p.count < 0].sum() <= 0.05 * vol.sum()
+    rng = np.random.default_rng(25)
+    pts = rng.uniform(p.box_lo, p.box_hi, (1200, 2))
+    k = p.locate(pts)
+    good = np.nonzero(p.sign_counts[k, 0] >= 0)[0][:300]
+    assert good.size == 300
+    for i in good:
+        sols = rpr3_dkp(14.98, *pts[i])
+        pos = sum(1 for s in sols if s[3] > 0)
+        neg = sum(1 for s in sols if s[3] < 0)
+        assert (pos, neg) == tuple(p.sign_counts[k[i]]), (pts[i], pos, neg)
+        assert pos + neg == p.count[k[i]]
