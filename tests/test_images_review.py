@@ -113,6 +113,39 @@ def test_a_3d_box_across_the_folds_agrees_with_the_oracles():
     assert check_rpr3_map(p, {}, k=1) > 50000
 
 
+def _slice_sigma(rho1, n_t=1000, n_a=720):
+    """Points (rho2, rho3) of Sigma in the slice rho1: DKP solutions with det dF/dpose = 0
+    (B1 on the circle |B1| = rho1, sign changes of det along alpha refined by bisection;
+    numpy on the 3-RPR's own formulas)."""
+    th = np.linspace(-np.pi, np.pi, n_t, endpoint=False)
+    a = np.linspace(-np.pi, np.pi, n_a)
+    T, A = np.meshgrid(th, a, indexing="ij")
+    X, Y = rho1 * np.cos(T), rho1 * np.sin(T)
+    d = np.linalg.det(_legs_jacobian(X, Y, A))
+    i, j = np.nonzero(np.sign(d[:, :-1]) * np.sign(d[:, 1:]) < 0)
+    lo, hi, x, y, dlo = a[j].copy(), a[j + 1].copy(), X[i, 0], Y[i, 0], d[i, j]
+    for _ in range(55):
+        mid = 0.5 * (lo + hi)
+        dm = np.linalg.det(_legs_jacobian(x, y, mid))
+        left = np.sign(dm) == np.sign(dlo)
+        lo, hi, dlo = np.where(left, mid, lo), np.where(left, hi, mid), np.where(left, dm, dlo)
+    return np.sqrt(_legs(x, y, 0.5 * (lo + hi))[1:].T)
+
+
+@pytest.mark.parametrize("rho1", [3.0, 14.98, 31.9])
+def test_no_certified_box_holds_a_point_of_sigma(rho1):
+    """The direct test of a false "regular": thousands of fold points of the slice (computed
+    by numpy, not by the package) lie in no certified box (points within 1e-9 of a box face
+    are skipped as ambiguous: none are, in practice)."""
+    p = iw.map_joint_space("3rpr", eps=0.25, slice={"rho1": rho1})
+    s = _slice_sigma(rho1)
+    s = s[np.all((s >= 0.5) & (s <= 32.0), axis=1)]
+    k = p.locate(s)
+    near = np.any((np.abs(s - p.lower[k]) < 1e-9) | (np.abs(s - p.upper[k]) < 1e-9), axis=1)
+    assert s.shape[0] > 500 and near.mean() < 0.01
+    assert not np.any((k >= 0) & ~near & (p.count[k] >= 0))
+
+
 # -- the pieces of the certificate ----------------------------------------------------------
 def _fake_images(tlo, thi, valid, flip):
     im = object.__new__(SigmaImages)
@@ -224,6 +257,21 @@ def _legs(x, y, a, design=(15.91, 0.0, 10.0, 17.04, 16.54, 20.84)):
     u2, v2 = x + d1 * c - a2x, y + d1 * s
     u3, v3 = x + d3 * (cb * c - sb * s) - a3x, y + d3 * (sb * c + cb * s) - a3y
     return np.stack([x * x + y * y, u2 * u2 + v2 * v2, u3 * u3 + v3 * v3])
+
+
+def _legs_jacobian(x, y, a, design=(15.91, 0.0, 10.0, 17.04, 16.54, 20.84)):
+    """d(squared leg lengths)/d(x, y, alpha) of the default 3-RPR, (..., 3, 3)."""
+    a2x, a3x, a3y, d1, d2, d3 = design
+    cb = (d1 ** 2 + d3 ** 2 - d2 ** 2) / (2 * d1 * d3)
+    sb = np.sqrt(1 - cb ** 2)
+    c, s = np.cos(a), np.sin(a)
+    c3, s3 = cb * c - sb * s, sb * c + cb * s
+    u2, v2 = x + d1 * c - a2x, y + d1 * s
+    u3, v3 = x + d3 * c3 - a3x, y + d3 * s3 - a3y
+    z = np.zeros_like(x)
+    return np.stack([np.stack([2 * x, 2 * y, z], -1),
+                     np.stack([2 * u2, 2 * v2, 2 * d1 * (-u2 * s + v2 * c)], -1),
+                     np.stack([2 * u3, 2 * v3, 2 * d3 * (-u3 * s3 + v3 * c3)], -1)], -2)
 
 
 def test_slabs_hold_the_images_of_their_boxes():
