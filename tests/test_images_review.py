@@ -146,6 +146,25 @@ def test_no_certified_box_holds_a_point_of_sigma(rho1):
     assert not np.any((k >= 0) & ~near & (p.count[k] >= 0))
 
 
+def test_3ppps_reduced_window_agrees_with_its_oracle():
+    """A window of the reduced 3-PPPS with counts 2 to 8 (theta in [0, pi]: faces of D):
+    random points, corners and face points of certified boxes against the quaternion
+    solver of tests/oracle_3ppps.py (counts and (n+, n-))."""
+    from oracle_3ppps import dkp
+    box = {"X3": (-0.32, 0.18), "Y1": (-0.68, -0.18), "Z2": (-0.74, -0.24)}
+    p = iw.map_joint_space("3ppps_reduced", eps=0.05, box=box)
+    assert p.meta["regions"]["sigma"]["method"] == "images"
+    assert {4, 6, 8} <= set(p.count[p.count >= 0])
+    P, own = _points(p, 1, np.random.default_rng(6))
+    pick = np.random.default_rng(7).choice(P.shape[0], 90, replace=False)
+    for q, b in zip(P[pick], own[pick]):
+        sols, _ = dkp(*q, starts=300)
+        pos = sum(1 for s in sols if s["detA"] > 0)
+        assert len(sols) == p.count[b], (q.tolist(), len(sols), p.count[b])
+        if p.sign_counts[b, 0] >= 0:
+            assert (pos, len(sols) - pos) == tuple(p.sign_counts[b]), q.tolist()
+
+
 # -- the pieces of the certificate ----------------------------------------------------------
 def _fake_images(tlo, thi, valid, flip):
     im = object.__new__(SigmaImages)
