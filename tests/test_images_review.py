@@ -2,7 +2,7 @@
 engine where the system separates): a box with no marked fine cell is declared regular, so
 every certified count must be the oracle's at every point of its closed box.
 
-CI (3-RPR kernels only, no new compiled kernel; ~10 s warm):
+CI (3-RPR and 3-PPPS kernels only, no new compiled kernel; 7.4 s of calls warm):
 * slices rho1 = 3, 24, 31.9, 32 (32: the pose box's faces x = +-32 reach Sigma) at eps 0.5
   and a 3-D box across the folds at eps 0.1: at random points, the corners and points of
   the faces of every certified box, the float DKP count of ``tests/oracles_maps.py`` (numpy,
@@ -14,9 +14,12 @@ CI (3-RPR kernels only, no new compiled kernel; ~10 s warm):
   outward dot products, the marking kernel's slab test (against exact rationals), the
   mean-value radius of the slabs (points of random boxes of D land in their slabs), the
   fine cells of coarse boxes (bit-identical faces) and the exact "signed determinant is
-  +-det dG/dU" test.
+  +-det dG/dU" test;
+* fold points of three slices (numpy) lie in no certified box; a window of the reduced
+  3-PPPS against its quaternion oracle.
 
-``INTERVALWS_SLOW=1`` (new kernels: toy systems and another 3-RPR design; ~5 min): toy
+``INTERVALWS_SLOW=1`` (new kernels: toy systems and another 3-RPR design; 205 s at load
+~2.5, 130 s of it the toys' kernels cold): toy
 separable systems with closed-form counts (a fold whose image is the faces' image, a fold on
 a face, a periodic unknown, parameters 1e8 with cells 5e-10 relative, equations listed
 against the parameter order with a decreasing parameter part, a signed determinant that is
