@@ -23,7 +23,8 @@ CI (3-RPR and 3-PPPS kernels only, no new compiled kernel; 7.4 s of calls warm):
 separable systems with closed-form counts (a fold whose image is the faces' image, a fold on
 a face, a periodic unknown, parameters 1e8 with cells 5e-10 relative, equations listed
 against the parameter order with a decreasing parameter part, a signed determinant that is
-not det dG/dU), a non-cuspidal-looking 3-RPR design, and the whole 3-D joint box at eps
+not det dG/dU), another 3-RPR design (A2 = (10, 0), A3 = (4, 12), d = 8, 9, 7; its cuspidality
+not checked), and the whole 3-D joint box at eps
 31.5/64 (304,579 certified boxes, 4.6 million points).
 """
 
