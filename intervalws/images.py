@@ -68,7 +68,8 @@ Where it does not apply (the regions engine then runs its nested-box search)
   leave its domain: hypothesis H2 would not be checked there);
 * ``T`` not monotone along an axis (the block is read by binary search);
 * more than ``MAX_BOXES_PER_CELL`` boxes per fine cell (plus ``MAX_BOXES_MIN``) in the
-  search (the set would not be thin at this resolution).
+  search (the set would not be thin at this resolution), or more than ``MAX_CELLS`` fine
+  cells (memory).
 
 Measured (3-RPR, whole joint box [0.5, 32]^3 at eps 31.5/64, 128^3 fine cells): 2.1 million
 boxes searched, 10.24 % of the cells marked, 3.4 s; the float corner sampling of the DKP
@@ -96,6 +97,9 @@ DOT_REL = 64.0 * 2.0 ** -52
 DOT_ABS = 1e-300
 # a box narrower than this (relative to D) is final whatever its image
 MIN_REL = 1e-10
+# at most this many fine cells (the marks take 1 byte a cell, their summed-area table 4:
+# 512^3 cells, the 3-D 3-RPR map at eps 31.5/256, fit; 1024^3 do not)
+MAX_CELLS = 1 << 28
 # the search gives up beyond MAX_BOXES_PER_CELL boxes per fine cell plus MAX_BOXES_MIN (the
 # 3-RPR's takes about one per cell at eps 31.5/64, half a box per cell at eps/2)
 MAX_BOXES_PER_CELL, MAX_BOXES_MIN = 4, 2_000_000
@@ -250,6 +254,10 @@ class SigmaImages:
         self.fixed = dict(fixed)
         self.sign_name = sign_name
         self.shape = tuple(len(c[0]) for c in cells)
+        ncell = int(np.prod(self.shape)) if self.shape else 1
+        if ncell > MAX_CELLS:
+            raise NotApplicable(f"{ncell:,} fine cells (more than {MAX_CELLS:,}: the marks "
+                                f"and their table would not fit in memory)")
         self.valid = [(c[1] > c[0]) for c in cells]
         m = system.m
         dp = len(system.params)
@@ -332,6 +340,9 @@ class SigmaImages:
         if b - a != 1:
             return False
         ex = sy.extras_fn.exprs[a]
+        # exact only on exact numbers: sympy Floats would be compared after rounding
+        if ex.has(sympy.Float) or any(e.has(sympy.Float) for e in sy.equations):
+            return False
         d = sympy.expand(sympy.Matrix(sy.equations).jacobian(sy.unknowns).det(
             method="berkowitz"))
         return sympy.expand(d - ex) == 0 or sympy.expand(d + ex) == 0
@@ -380,12 +391,14 @@ class SigmaImages:
         interval Jacobians (row-major columns)."""
         jlo, jhi, jfl = self.system.kernels.JU(np.vstack([plo, ulo]), np.vstack([phi, uhi]))
         z = jfl != 0
+        # a box is dropped only where a determinant is proved > 0 or < 0 (a NaN bound
+        # proves nothing)
         if not self.det_is_sign:
             dlo, dhi = interval_det(np.ascontiguousarray(jlo), np.ascontiguousarray(jhi))
-            z |= (dlo <= 0) & (dhi >= 0)
+            z |= ~((dlo > 0) | (dhi < 0))
         if self.sign_name is not None:
             s = self.system.evaluate_extras(plo, phi, ulo, uhi)[self.sign_name]
-            z |= np.any((s[0] <= 0) & (s[1] >= 0), axis=0)
+            z |= ~np.all((s[0] > 0) | (s[1] < 0), axis=0)
         return z, jlo, jhi, jfl
 
     # -- the search -----------------------------------------------------------------------
@@ -538,9 +551,9 @@ class SigmaImages:
     # -- queries --------------------------------------------------------------------------
     def table(self):
         """The summed-area table of the marks (one zero row in front per axis)."""
-        M = self.mark.reshape(self.shape).astype(np.int64)
+        M = self.mark.reshape(self.shape).astype(np.int32)   # at most MAX_CELLS < 2^31
         for a in range(M.ndim):
-            M = np.cumsum(M, axis=a)
+            M = np.cumsum(M, axis=a, dtype=np.int32)
         self.sat = np.pad(M, [(1, 0)] * M.ndim)
         return self
 

@@ -467,6 +467,9 @@ class RegionsRun(SheetsRun):
         self.sigma_used = "images"
         if mark is None:
             self.sigma_info = dict(search_boxes=int(im.boxes), final_boxes=int(im.final),
+                                   det_test="signed determinant (= +-det dG/dU)"
+                                   if im.det_is_sign else "det dG/dU and signed determinant"
+                                   if sign else "det dG/dU",
                                    marked_cells=int(im.mark.sum()),
                                    cells=int(im.mark.size),
                                    seconds=time.perf_counter() - t0)

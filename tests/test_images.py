@@ -233,3 +233,31 @@ def test_whole_slice_at_eps_quarter_certifies_every_count():
         neg = sum(1 for s in sols if s[3] < 0)
         assert (pos, neg) == tuple(p.sign_counts[k[i]]), (pts[i], pos, neg)
         assert pos + neg == p.count[k[i]]
+
+
+def test_sign_is_det_is_refused_on_float_constants():
+    """With sympy Floats the expanded products are compared after rounding, so the exact
+    equality of the signed determinant and det dG/dU is not claimed (found by the review:
+    0.1 * 0.2 * 2 rounded equals 0.04000000000000001)."""
+    x, y, p = sympy.symbols("x y p")
+    eqs = [sympy.Float(0.1) * x ** 2 + y - p, sympy.Float(0.2) * x * y - p]
+    ex = sympy.Float(0.1 * 0.2 * 2) * x ** 2 - sympy.Float(0.2) * y
+    sy = types.SimpleNamespace(m=2, equations=eqs, unknowns=[x, y],
+                               extras_fn=types.SimpleNamespace(exprs=[ex]),
+                               extra_names=[("s", 0, 1, "list")])
+    im = types.SimpleNamespace(system=sy, sign_name="s")
+    assert SigmaImages._sign_is_det(im) is False
+    # the same system with exact rationals: the equality is proved
+    q = sympy.Rational
+    sy.equations = [q(1, 10) * x ** 2 + y - p, q(1, 5) * x * y - p]
+    sy.extras_fn.exprs = [q(1, 25) * x ** 2 - q(1, 5) * y]
+    assert SigmaImages._sign_is_det(im) is True
+
+
+def test_too_many_fine_cells_fall_back(monkeypatch):
+    import intervalws.images as I
+    sy, _, _, _ = dkp_problem("3rpr")
+    cells = [(np.arange(8.0), np.arange(8.0) + 1)] * 3
+    monkeypatch.setattr(I, "MAX_CELLS", 500)
+    with pytest.raises(NotApplicable, match="512 fine cells"):
+        SigmaImages(sy, [0, 1, 2], {}, cells, "detA")
