@@ -174,6 +174,20 @@ def orthoglide_ikp(point, L=2, branch=(1, 1, 1), dps=50):
 RPR3_DEFAULT = dict(a2x=15.91, a3x=0.0, a3y=10.0, d1=17.04, d2=16.54, d3=20.84)
 
 
+def rpr3_leg_vectors(x, y, a, design=None):
+    """Float numpy (proves nothing): the leg vectors B2 - A2 = (u2, v2), B3 - A3 = (u3, v3)
+    of the 3-RPR at poses (x, y, alpha) (B1 - A1 = (x, y)) and their alpha derivatives:
+    (u2, v2, du2, dv2, u3, v3, du3, dv3)."""
+    d = dict(RPR3_DEFAULT, **(design or {}))
+    cb = (d["d1"] ** 2 + d["d3"] ** 2 - d["d2"] ** 2) / (2 * d["d1"] * d["d3"])
+    sb = np.sqrt(1 - cb ** 2)
+    c, s = np.cos(a), np.sin(a)
+    u2, v2 = x + d["d1"] * c - d["a2x"], y + d["d1"] * s
+    c3, s3 = cb * c - sb * s, sb * c + cb * s
+    u3, v3 = x + d["d3"] * c3 - d["a3x"], y + d["d3"] * s3 - d["a3y"]
+    return u2, v2, -d["d1"] * s, d["d1"] * c, u3, v3, -d["d3"] * s3, d["d3"] * c3
+
+
 class _QF:
     """Polynomial in Q(f)[t] with f = sqrt(f2): value A(t) + f B(t), A, B fmpq_poly."""
 

@@ -20,27 +20,17 @@ import pytest
 import intervalws as iw
 from intervalws.characteristic import det_sign_factor
 from intervalws.cusps import CuspSystem
+from oracles import rpr3_leg_vectors as _legs
 
 SLOW = os.environ.get("INTERVALWS_SLOW") == "1"
 RHO1 = 14.98
-A2X, A3X, A3Y = 15.91, 0.0, 10.0
-D1, D2, D3 = 17.04, 16.54, 20.84
-CB = (D1 ** 2 + D3 ** 2 - D2 ** 2) / (2 * D1 * D3)
-SB = np.sqrt(1 - CB ** 2)
+A2X = 15.91                 # the default design (tests/oracles.py RPR3_DEFAULT)
+D1 = 17.04
 
 
 # ------------------------------------------------------------------------------------------
 # the independent oracle (numpy)
 # ------------------------------------------------------------------------------------------
-
-def _legs(x, y, a):
-    """(u2, v2, u3, v3) = B2 - A2, B3 - A3 and their alpha derivatives."""
-    c, s = np.cos(a), np.sin(a)
-    u2, v2 = x + D1 * c - A2X, y + D1 * s
-    c3, s3 = CB * c - SB * s, SB * c + CB * s
-    u3, v3 = x + D3 * c3 - A3X, y + D3 * s3 - A3Y
-    return u2, v2, -D1 * s, D1 * c, u3, v3, -D3 * s3, D3 * c3
-
 
 def det_a(x, y, a):
     """det dF/d(x, y, alpha) of F = (|B1|^2 - rho1^2, |B2 - A2|^2 - rho2^2, |B3 - A3|^2 -

@@ -13,26 +13,18 @@ import intervalws as iw
 import intervalws.regions as R
 from intervalws.images import NotApplicable, SigmaImages, separation
 from intervalws.maps import dkp_problem
-
-# the default 3-RPR design (models/3rpr.toml), written out again for the oracle
-A2X, A3X, A3Y = 15.91, 0.0, 10.0
-D1, D2, D3 = 17.04, 16.54, 20.84
-CB = (D1 ** 2 + D3 ** 2 - D2 ** 2) / (2 * D1 * D3)
-SB = np.sqrt(1 - CB ** 2)
-
+from oracles import rpr3_leg_vectors
 
 def _legs(x, y, a):
-    """Squared leg lengths f_i(x, y, alpha) and their Jacobian (..., 3, 3)."""
-    c, s = np.cos(a), np.sin(a)
-    u2, v2 = x + D1 * c - A2X, y + D1 * s
-    c3, s3 = CB * c - SB * s, SB * c + CB * s
-    u3, v3 = x + D3 * c3 - A3X, y + D3 * s3 - A3Y
+    """Squared leg lengths f_i(x, y, alpha) of the default design and their Jacobian
+    (..., 3, 3), from the oracle's leg vectors."""
+    u2, v2, du2, dv2, u3, v3, du3, dv3 = rpr3_leg_vectors(x, y, a)
     f = np.stack([x * x + y * y, u2 * u2 + v2 * v2, u3 * u3 + v3 * v3], -1)
     z = np.zeros_like(x)
     J = np.stack([
         np.stack([2 * x, 2 * y, z], -1),
-        np.stack([2 * u2, 2 * v2, 2 * (-u2 * D1 * s + v2 * D1 * c)], -1),
-        np.stack([2 * u3, 2 * v3, 2 * (-u3 * D3 * s3 + v3 * D3 * c3)], -1)], -2)
+        np.stack([2 * u2, 2 * v2, 2 * (u2 * du2 + v2 * dv2)], -1),
+        np.stack([2 * u3, 2 * v3, 2 * (u3 * du3 + v3 * dv3)], -1)], -2)
     return f, J
 
 
