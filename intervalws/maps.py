@@ -241,9 +241,11 @@ def map_workspace(model, eps=0.05, *, signs=False, slice=None, box=None, max_box
         count, proved per box (robots whose equation i is a quadratic in joint i alone, as
         the Delta-like family; see :mod:`intervalws.legs`; other models are refused with the
         reason); ``"regions"``: counts constant on regions proven free of the
-        characteristic set (:mod:`intervalws.regions`); ``"sheets"``: the per-box engine, a
-        certified sheet per solution over every counted box. A map asked for ``signs``
-        runs the sheet engine.
+        characteristic set (:mod:`intervalws.regions`; Sigma enclosed once as an image
+        where the system separates, :mod:`intervalws.images`, else by a nested-box search
+        per box); ``"regions-search"``: the regions engine with its nested-box search
+        forced (for comparison); ``"sheets"``: the per-box engine, a certified sheet per
+        solution over every counted box. A map asked for ``signs`` runs the sheet engine.
 
     Returns
     -------

@@ -73,8 +73,8 @@ The engine
    nested boxes above, and ``method="regions-search"`` in the map functions). The sign
    pairs then hold on every regular box (the signed determinant's zeros are marked too).
    Regular leaves are then at most ``LEAF_MAX`` eps wide in any dimension (splitting costs
-   no test). Measured on the 3-D 3-RPR map at eps 31.5/64: 6.0 s CPU instead of 349 s,
-   10.28 % uncounted instead of 10.32 %.
+   no test). Measured on the 3-D 3-RPR map at eps 31.5/64 (``benchmarks/bench_maps.py``,
+   one run): 8.6 s CPU instead of 627 s, 10.28 % uncounted instead of 10.32 %.
 2. Only the boxes not proved regular are bisected, down to ``eps``. Regular boxes are
    leaves once at most ``LEAF_MAX`` eps wide (``LEAF_MAX_3D`` for 3 or more coordinates);
    wider ones are split without any test (sub-boxes of a regular box are regular), so the
